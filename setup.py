@@ -1,0 +1,34 @@
+"""Build script of gyro_sim (ament_python); colcon and pip both use it."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'gyro_sim'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{package_name}']),
+        (f'share/{package_name}', ['package.xml']),
+        # An empty or missing config/ installs nothing and is no error.
+        (f'share/{package_name}/config', glob('config/*.yaml')),
+    ],
+    install_requires=['numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
+    # Never tests_require: the setuptools colcon pins ignores it, and colcon then runs
+    # unittest instead of pytest and finds no tests.
+    extras_require={'test': ['pytest', 'sympy'], 'plot': ['matplotlib']},
+    zip_safe=True,
+    maintainer='gyro_sim developers',
+    maintainer_email='dev@gyro-sim.invalid',
+    description='Emulation of a MEMS rotary rate gyroscope as a ROS 2 node.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'gyro_node = gyro_sim.ros.node:main',
+            'gyro-sim = gyro_sim.cli:main',
+        ],
+    },
+)

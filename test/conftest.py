@@ -1,0 +1,27 @@
+"""
+Test setup shared by every test: ROS stays on loopback, in this process and in children.
+
+At import, before any test can import rclpy, the pytest process gets the environment of
+``loopback_test_env()``: discovery range LOCALHOST, a domain id of its own, ROS logs under
+``build/ros_log`` (or ``ROS_LOG_DIR`` when the caller set one) and no RMW_IMPLEMENTATION.
+"""
+
+import os
+from pathlib import Path
+
+import pytest
+
+from gyro_sim.ros.dds_env import LOG_DIR_VAR, loopback_test_env, RMW_VAR
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+os.environ.pop(RMW_VAR, None)
+os.environ.update(
+    loopback_test_env(log_dir=os.environ.get(LOG_DIR_VAR) or str(REPO_ROOT / 'build' / 'ros_log'))
+)
+
+
+@pytest.fixture
+def ros_env() -> dict[str, str]:
+    """Return an environment for a child process that may start ROS (this run's domain)."""
+    return loopback_test_env(domain_id=int(os.environ['ROS_DOMAIN_ID']))

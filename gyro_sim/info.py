@@ -24,16 +24,16 @@ def config_dir_candidates(environ: Mapping[str, str] = os.environ) -> list[Path]
 
     First the source checkout (the package is imported from it when installed editable), then
     ``share/gyro_sim/config`` under each ``AMENT_PREFIX_PATH`` entry (a colcon install) and
-    under ``sys.prefix`` (a pip install).
+    under ``sys.prefix`` (a pip install); each place once.
 
     :param environ: the environment holding ``AMENT_PREFIX_PATH``
     :returns: the candidate directories, existing or not
     """
-    candidates = [Path(__file__).resolve().parent.parent / 'config']
     prefixes = [p for p in environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     prefixes.append(sys.prefix)
+    candidates = [Path(__file__).resolve().parent.parent / 'config']
     candidates.extend(Path(p) / 'share' / PACKAGE_NAME / 'config' for p in prefixes)
-    return candidates
+    return list(dict.fromkeys(candidates))
 
 
 def find_config_dir(environ: Mapping[str, str] = os.environ) -> Path | None:

@@ -113,3 +113,8 @@ def test_config_dir_search_order(tmp_path):
     ]
     found = info.find_config_dir({'AMENT_PREFIX_PATH': str(prefix)})
     assert found == next(c for c in candidates if c.is_dir())
+
+
+def test_config_dir_candidates_are_listed_once():
+    candidates = info.config_dir_candidates({'AMENT_PREFIX_PATH': sys.prefix})
+    assert len(candidates) == len(set(candidates)) == 2

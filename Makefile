@@ -38,7 +38,7 @@ PYTHON_CHECK = import sys, ensurepip, venv; sys.exit(sys.version_info[:2] not in
 # (colcon warns that the venv on AMENT_PREFIX_PATH has no local_setup.* files: expected.)
 COLCON_PATHS := --paths $(CURDIR)
 TEST_RESULT_BASE := build/$(PACKAGE)
-SUMMARY_RE := ^Summary: ([0-9]+) tests, ([0-9]+) errors, ([0-9]+) failures, ([0-9]+) skipped
+SUMMARY_RE := ^Summary: ([0-9]+) tests?, ([0-9]+) errors?, ([0-9]+) failures?, ([0-9]+) skipped
 
 .PHONY: setup test demo clean distclean
 
@@ -81,7 +81,7 @@ test: setup
 	  | tee build/test-result.txt || status=$$?; \
 	re='$(SUMMARY_RE)'; \
 	if ! [[ "$$(grep '^Summary:' build/test-result.txt)" =~ $$re ]]; then \
-	  echo 'make test: no test results found' >&2; exit 1; \
+	  echo 'make test: no test summary from colcon test-result' >&2; exit 1; \
 	fi; \
 	tests=$${BASH_REMATCH[1]}; failed=$$(( BASH_REMATCH[2] + BASH_REMATCH[3] )); \
 	skipped=$${BASH_REMATCH[4]}; \

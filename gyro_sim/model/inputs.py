@@ -1,0 +1,94 @@
+"""
+Substrate motion as piecewise-linear tables in SI, and their dimensionless segments.
+
+A table is a list of ``(t, value)`` rows, linear between rows and constant outside; one row is
+a constant. The angular velocity's derivative ``w_s'`` is then piecewise constant, so the
+integrators run segment by segment between breakpoints and never step across a kink.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gyro_sim.errors import ConfigError
+from gyro_sim.model.params import Scaling, STANDARD_GRAVITY
+
+
+@dataclass(frozen=True)
+class Table:
+    """A piecewise-linear vector signal: times ``t`` (s, increasing) and ``values`` (n x 3)."""
+
+    t: np.ndarray
+    values: np.ndarray
+
+    @staticmethod
+    def constant(value) -> 'Table':
+        """A constant vector."""
+        return Table(np.zeros(1), np.asarray(value, dtype=float).reshape(1, 3))
+
+    @staticmethod
+    def from_rows(rows, where: str) -> 'Table':
+        """Build from ``[{t: .., value: [x, y, z]}, ...]`` rows, naming ``where`` on errors."""
+        if not isinstance(rows, list) or not rows:
+            raise ConfigError(f'{where}: expected a non-empty list of {{t, value}} rows')
+        ts, vs = [], []
+        for i, row in enumerate(rows):
+            if not isinstance(row, dict) or set(row) != {'t', 'value'}:
+                raise ConfigError(f'{where}[{i}]: expected a mapping with keys t and value')
+            t, v = row['t'], row['value']
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t):
+                raise ConfigError(f'{where}[{i}].t: expected a finite number, got {t!r}')
+            if (not isinstance(v, list) or len(v) != 3 or any(
+                    isinstance(e, bool) or not isinstance(e, (int, float)) or not np.isfinite(e)
+                    for e in v)):
+                raise ConfigError(f'{where}[{i}].value: expected three finite numbers, got {v!r}')
+            if ts and t <= ts[-1]:
+                raise ConfigError(f'{where}[{i}].t: times must increase ({t!r} after {ts[-1]!r})')
+            ts.append(float(t))
+            vs.append([float(e) for e in v])
+        return Table(np.array(ts), np.array(vs))
+
+    def __call__(self, t: float | np.ndarray) -> np.ndarray:
+        """Values at time(s) ``t``: shape (3,) or (len(t), 3)."""
+        t = np.asarray(t, dtype=float)
+        out = np.stack([np.interp(t, self.t, self.values[:, k]) for k in range(3)], axis=-1)
+        return out
+
+    def slope(self, t: float) -> np.ndarray:
+        """Derivative on the segment that starts at or before ``t`` (zero outside the table)."""
+        if len(self.t) < 2 or t < self.t[0] or t >= self.t[-1]:
+            return np.zeros(3)
+        i = int(np.searchsorted(self.t, t, side='right')) - 1
+        return (self.values[i + 1] - self.values[i]) / (self.t[i + 1] - self.t[i])
+
+
+@dataclass(frozen=True)
+class Inputs:
+    """Substrate motion in the sensor frame E: angular velocity (rad/s), specific force (m/s^2)."""
+
+    angular_velocity: Table
+    specific_force: Table
+
+    @staticmethod
+    def still(rate=(0.0, 0.0, 0.0), gravity: float = STANDARD_GRAVITY) -> 'Inputs':
+        """Constant rate, lying flat: specific force ``+g E3``."""
+        return Inputs(Table.constant(rate), Table.constant((0.0, 0.0, gravity)))
+
+    def breakpoints(self, t0: float, t1: float) -> np.ndarray:
+        """All kinks of either table strictly inside ``(t0, t1)``, with t0 and t1 added."""
+        inner = np.concatenate([self.angular_velocity.t, self.specific_force.t])
+        inner = inner[(inner > t0) & (inner < t1)]
+        return np.unique(np.concatenate([[t0, t1], inner]))
+
+    def segment(self, t: float, scaling: Scaling) -> np.ndarray:
+        """
+        Dimensionless linear segment starting at time ``t`` (s).
+
+        Returns ``[tau0, om(3), om_dot(3), f3, f3_dot]``: on the segment
+        ``om(tau) = om + om_dot (tau - tau0)`` and ``f3(tau) = f3 + f3_dot (tau - tau0)``.
+        """
+        om = scaling.rate(self.angular_velocity(t))
+        om_dot = scaling.rate_dot(self.angular_velocity.slope(t))
+        f3 = scaling.force(self.specific_force(t))[2]
+        f3_dot = scaling.force(self.specific_force.slope(t))[2] / scaling.w_t
+        return np.array([scaling.tau(t), *om, *om_dot, f3, f3_dot])

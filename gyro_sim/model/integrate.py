@@ -1,0 +1,192 @@
+"""
+Time integration of the full and cubic models (state ``x``, dimensionless, see ``params``).
+
+The drive makes both models stiff in time only in the plain sense: every drive period must
+be resolved, at every instant, for the whole run. An adaptive integrator gains nothing there,
+so the workhorse is a compiled fixed-step explicit Runge-Kutta method with the 8th-order
+Dormand-Prince tableau (scipy's DOP853 coefficients), ``steps_per_period`` steps per drive
+period. Hand-rolled because scipy's ``solve_ivp`` calls the right-hand side through Python
+and allocates per step: measured here it is about 70x slower at equal accuracy (see
+``test/test_integrate.py``, which also checks that both agree). ``solve_ivp`` stays as the
+reference path (``method='scipy'``).
+
+Inputs are integrated segment by segment between their breakpoints (see
+:mod:`gyro_sim.model.inputs`), so no step crosses a kink of a piecewise-linear input.
+"""
+
+from collections.abc import Callable
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.integrate._ivp import dop853_coefficients as _dop853
+
+from gyro_sim.model import cubic, full
+from gyro_sim.model.jit import jit
+from gyro_sim.model.params import Coeffs
+
+#: Equations of motion by model name.
+ACCELERATIONS = {'full': full.accelerations, 'cubic': cubic.accelerations}
+
+#: Butcher tableau of the 8th-order Dormand-Prince method (12 stages).
+RK_A = np.ascontiguousarray(_dop853.A[:_dop853.N_STAGES, :_dop853.N_STAGES])
+RK_B = np.ascontiguousarray(_dop853.B)
+RK_C = np.ascontiguousarray(_dop853.C[:_dop853.N_STAGES])
+
+#: Default resolution: the trajectory moves by < 1e-9 relative when doubled (test_integrate).
+STEPS_PER_PERIOD = 24
+
+
+def _make_kernels(accel: Callable):
+    @jit
+    def rhs(tau, x, seg, c, out):
+        """First-order form ``x' = (alpha', alpha'', beta', beta'', zeta', zeta'')``."""
+        dt = tau - seg[0]
+        om = (seg[1] + seg[4] * dt, seg[2] + seg[5] * dt, seg[3] + seg[6] * dt)
+        a, b, z = accel(tau, x, om, (seg[4], seg[5], seg[6]), seg[7] + seg[8] * dt, c)
+        out[0], out[1], out[2], out[3], out[4], out[5] = x[1], a, x[3], b, x[5], z
+
+    @jit
+    def advance(x, tau0, tau1, seg, c, steps_per_period, rk_a, rk_b, rk_c, k, y):
+        """Advance ``x`` in place from tau0 to tau1; ``k`` (stages x 6), ``y`` (6) scratch."""
+        period = 2.0 * math.pi / max(c.nu, 1e-3)
+        n = max(1, int(math.ceil((tau1 - tau0) / period * steps_per_period - 1e-9)))
+        h = (tau1 - tau0) / n
+        stages = rk_b.shape[0]
+        for i in range(n):
+            tau = tau0 + i * h
+            for s in range(stages):
+                for m in range(6):
+                    acc = 0.0
+                    for r in range(s):
+                        acc += rk_a[s, r] * k[r, m]
+                    y[m] = x[m] + h * acc
+                rhs(tau + rk_c[s] * h, y, seg, c, k[s])
+            for m in range(6):
+                acc = 0.0
+                for s in range(stages):
+                    acc += rk_b[s] * k[s, m]
+                x[m] += h * acc
+
+    @jit
+    def sample(x, tau_edges, segments, tau_out, c, steps_per_period, rk_a, rk_b, rk_c, out):
+        """Integrate across segments, writing the state at each ``tau_out`` into ``out``."""
+        k = np.empty((rk_b.shape[0], 6))
+        y = np.empty(6)
+        tau = tau_edges[0]
+        i_out = 0
+        while i_out < tau_out.shape[0] and tau_out[i_out] <= tau:
+            out[i_out, :] = x
+            i_out += 1
+        for i in range(segments.shape[0]):
+            t_end = tau_edges[i + 1]
+            while tau < t_end:
+                target = t_end
+                if i_out < tau_out.shape[0] and tau_out[i_out] < t_end:
+                    target = tau_out[i_out]
+                advance(x, tau, target, segments[i], c, steps_per_period, rk_a, rk_b, rk_c,
+                        k, y)
+                tau = target
+                while i_out < tau_out.shape[0] and tau_out[i_out] <= tau:
+                    out[i_out, :] = x
+                    i_out += 1
+        return x
+
+    return rhs, advance, sample
+
+
+_KERNELS = {name: _make_kernels(accel) for name, accel in ACCELERATIONS.items()}
+
+
+def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0: np.ndarray,
+          tau_out: np.ndarray, steps_per_period: int = STEPS_PER_PERIOD,
+          method: str = 'rk8', rtol: float = 1e-11,
+          progress: Callable[[float], None] | None = None) -> np.ndarray:
+    """
+    Integrate ``model`` from ``tau_edges[0]`` and return the states at ``tau_out`` (sorted).
+
+    ``segments[i]`` (see :meth:`gyro_sim.model.inputs.Inputs.segment`) holds on
+    ``[tau_edges[i], tau_edges[i+1]]``. ``method='rk8'`` is the compiled fixed-step
+    integrator; ``'scipy'`` is ``solve_ivp(DOP853)`` at ``rtol``, the reference.
+    ``progress`` is called with the fraction done, about a hundred times in a long run.
+    """
+    segments = np.atleast_2d(np.asarray(segments, dtype=float))
+    tau_edges = np.asarray(tau_edges, dtype=float)
+    tau_out = np.asarray(tau_out, dtype=float)
+    if np.any(np.diff(tau_out) < 0):
+        raise ValueError('tau_out must be sorted')
+    out = np.full((len(tau_out), 6), np.nan)
+    x = np.array(x0, dtype=float)
+    if method == 'scipy':
+        return _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, out)
+    if method != 'rk8':
+        raise ValueError(f'unknown method {method!r} (rk8 or scipy)')
+    _, _, sample = _KERNELS[model]
+    # Chunks of the output grid keep the compiled loop long and the progress report regular.
+    bounds = np.linspace(0, len(tau_out), max(2, min(101, len(tau_out) // 50 + 1))).astype(int)
+    tau = tau_edges[0]
+    for n in range(len(bounds) - 1):
+        rows = slice(bounds[n], bounds[n + 1])  # a slice, so that `out[rows]` is a view
+        t_end = tau_out[bounds[n + 1] - 1] if bounds[n + 1] > bounds[n] else tau_edges[-1]
+        edges, segs = _clip_segments(tau_edges, segments, tau, t_end)
+        sample(x, edges, segs, tau_out[rows], c, steps_per_period, RK_A, RK_B, RK_C, out[rows])
+        tau = t_end
+        if progress is not None:
+            progress((n + 1) / (len(bounds) - 1))
+    return out
+
+
+def _clip_segments(tau_edges, segments, t0, t1):
+    """Edges and segments covering [t0, t1] (t0 inside the first one)."""
+    i0 = max(0, int(np.searchsorted(tau_edges, t0, side='right')) - 1)
+    i1 = max(i0 + 1, int(np.searchsorted(tau_edges, t1, side='left')))
+    edges = np.array(tau_edges[i0:i1 + 1], dtype=float)
+    edges[0], edges[-1] = t0, max(t1, t0)
+    return edges, np.ascontiguousarray(segments[i0:i1])
+
+
+def _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, out):
+    rhs, _, _ = _KERNELS[model]
+
+    def f(tau, y, seg):
+        dy = np.empty(6)
+        rhs(tau, y, seg, c, dy)
+        return dy
+
+    out[tau_out <= tau_edges[0]] = x
+    for i, seg in enumerate(segments):
+        t0, t1 = tau_edges[i], tau_edges[i + 1]
+        mask = (tau_out > t0) & (tau_out <= t1)
+        t_eval = tau_out[mask]
+        n_out = len(t_eval)
+        if not n_out or t_eval[-1] != t1:
+            t_eval = np.append(t_eval, t1)  # the segment's end starts the next one
+        sol = solve_ivp(f, (t0, t1), x, method='DOP853', t_eval=t_eval, rtol=rtol,
+                        atol=rtol * 1e-3, args=(seg,))
+        if not sol.success:
+            raise RuntimeError(f'{model} model: solve_ivp failed at tau={sol.t[-1]}: '
+                               f'{sol.message}')
+        out[mask] = sol.y[:, :n_out].T
+        x = sol.y[:, -1]
+    return out
+
+
+class Stepper:
+    """
+    Real-time stepping of the full or cubic model: ``step(x, seg, tau0, tau1)``.
+
+    Preallocates its scratch arrays once, so a step allocates nothing.
+    """
+
+    def __init__(self, model: str, c: Coeffs, steps_per_period: int = STEPS_PER_PERIOD):
+        _, self._advance, _ = _KERNELS[model]
+        self.c = c
+        self.steps_per_period = steps_per_period
+        self._k = np.empty((RK_B.shape[0], 6))
+        self._y = np.empty(6)
+
+    def step(self, x: np.ndarray, seg: np.ndarray, tau0: float, tau1: float) -> np.ndarray:
+        """Advance ``x`` in place from ``tau0`` to ``tau1`` under input segment ``seg``."""
+        self._advance(x, tau0, tau1, seg, self.c, self.steps_per_period, RK_A, RK_B, RK_C,
+                      self._k, self._y)
+        return x

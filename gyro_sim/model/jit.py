@@ -1,0 +1,33 @@
+"""
+Compilation of the hot model functions with numba, when it is installed.
+
+The model functions are plain scalar Python; ``jit`` compiles them with ``numba.njit`` so the
+integrators' inner loops run at machine speed (Python calls cost about a microsecond each and
+the full model needs millions per simulated second). Without numba, or with the standard
+``NUMBA_DISABLE_JIT=1``, the same source runs as Python: that is the reference path, and the
+tests compare the two.
+"""
+
+from collections.abc import Callable
+from typing import TypeVar
+
+F = TypeVar('F', bound=Callable)
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is in the pinned requirements
+    numba = None
+
+
+def jit(func: F) -> F:
+    """Compile ``func`` with numba (nopython, cached) if numba is available."""
+    if numba is None:
+        return func
+    return numba.njit(cache=True, fastmath=False)(func)
+
+
+def compiled() -> bool:
+    """Whether ``jit`` actually compiles (numba present and not disabled)."""
+    if numba is None:
+        return False
+    return not numba.config.DISABLE_JIT

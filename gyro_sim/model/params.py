@@ -1,0 +1,333 @@
+"""
+Device parameters: SI values from ``config/*.yaml``, validated, and their dimensionless form.
+
+This module is the one place where SI units meet the scaled models (MODEL.md section 3):
+time is measured in units of ``1 / w_t`` (``tau = w_t t``), lengths in units of the rim radius
+``R`` (``zeta = z / R``), tilt torques in units of ``I w_t^2`` and the bounce force in units of
+``m R w_t^2``. :class:`Scaling` converts inputs and states both ways; :class:`Coeffs` holds the
+dimensionless groups every model reads.
+"""
+
+from dataclasses import asdict, dataclass
+import math
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import yaml
+
+from gyro_sim.errors import ConfigError
+
+#: Drive amplitudes above this are beyond the small-angle expansion of the cubic model (rad).
+MAX_DRIVE_AMPLITUDE = 0.3
+STANDARD_GRAVITY = 9.80665
+
+_DEVICE_KEYS = {
+    'mass': 'kg',
+    'radius': 'm',
+    'inertia_inplane': 'kg m^2',
+    'inertia_axial': 'kg m^2',
+    'torsion_stiffness': 'N m / rad',
+    'torsion_cubic': 'N m / rad^3',
+    'spring_stiffness': 'N / m',
+    'spring_length': 'm',
+    'prestretch': '1',
+    'q_tilt': '1',
+    'q_bounce': '1',
+    'gap': 'm',
+}
+_DRIVE_KEYS = {'amplitude': 'rad', 'frequency_hz': 'Hz'}
+
+
+@dataclass(frozen=True)
+class Device:
+    """Physical rotor and suspension (MODEL.md section 3a), SI."""
+
+    mass: float
+    radius: float
+    inertia_inplane: float
+    inertia_axial: float
+    torsion_stiffness: float
+    torsion_cubic: float
+    spring_stiffness: float
+    spring_length: float
+    prestretch: float
+    q_tilt: float
+    q_bounce: float
+    gap: float
+
+
+@dataclass(frozen=True)
+class Drive:
+    """Prescribed drive ``phi(t) = amplitude * sin(2 pi frequency_hz t)``; None means tuned."""
+
+    amplitude: float
+    frequency_hz: float | None = None
+
+
+class Coeffs(NamedTuple):
+    """Dimensionless groups of the rotor model (a NamedTuple so compiled code can read it)."""
+
+    j: float       # I3 / I
+    iota: float    # I / (m R^2)
+    kt: float      # Kt / (I w_t^2)
+    kt3: float     # Kt3 / (I w_t^2)
+    ks: float      # k R^2 / (I w_t^2)
+    l0: float      # l0 / R
+    lu: float      # lu / R
+    delta: float   # pre-stretch (l0 - lu) / l0
+    mu_t: float    # ct / (I w_t) = 1 / Q_t
+    mu_z: float    # cz / (m w_t) = (w_b / w_t) / Q_z
+    phi_amp: float  # drive amplitude Phi (rad)
+    nu: float      # wd / w_t
+
+
+@dataclass(frozen=True)
+class Scaling:
+    """SI <-> dimensionless conversions (time by 1 / w_t, lengths by R)."""
+
+    w_t: float  # rad/s, linear tilt natural frequency
+    radius: float
+
+    def tau(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Dimensionless time ``tau = w_t t``."""
+        return self.w_t * np.asarray(t, dtype=float) if np.ndim(t) else self.w_t * float(t)
+
+    def rate(self, w: np.ndarray) -> np.ndarray:
+        """Angular velocity (rad/s) -> ``Om / w_t``."""
+        return np.asarray(w, dtype=float) / self.w_t
+
+    def rate_dot(self, w_dot: np.ndarray) -> np.ndarray:
+        """Angular acceleration (rad/s^2) -> ``Om' / w_t^2``."""
+        return np.asarray(w_dot, dtype=float) / self.w_t**2
+
+    def force(self, f: np.ndarray) -> np.ndarray:
+        """Specific force (m/s^2) -> ``f / (R w_t^2)``."""
+        return np.asarray(f, dtype=float) / (self.radius * self.w_t**2)
+
+    def state_to_si(self, x: np.ndarray) -> np.ndarray:
+        """Dimensionless (alpha, alpha', beta, beta', zeta, zeta') -> SI (rad, rad/s, m, m/s)."""
+        x = np.asarray(x, dtype=float)
+        s = np.array([1.0, self.w_t, 1.0, self.w_t, self.radius, self.radius * self.w_t])
+        return x * s
+
+    def state_from_si(self, x: np.ndarray) -> np.ndarray:
+        """SI (alpha, alpha_rate, beta, beta_rate, z, z_rate) -> dimensionless state."""
+        x = np.asarray(x, dtype=float)
+        s = np.array([1.0, self.w_t, 1.0, self.w_t, self.radius, self.radius * self.w_t])
+        return x / s
+
+
+@dataclass(frozen=True)
+class Config:
+    """A validated configuration: the SI device and drive, and what follows from them."""
+
+    device: Device
+    drive: Drive
+    source: str = '<built-in>'
+
+    @property
+    def w_t(self) -> float:
+        """Linear tilt natural frequency (rad/s): ``(Kt + 2 k Delta R (R + l0)) / I``."""
+        d = self.device
+        k_tilt = d.torsion_stiffness + 2 * d.spring_stiffness * d.prestretch * d.radius * (
+            d.radius + d.spring_length)
+        return math.sqrt(k_tilt / d.inertia_inplane)
+
+    @property
+    def w_b(self) -> float:
+        """Linear bounce natural frequency (rad/s): ``sqrt(4 k Delta / m)``."""
+        d = self.device
+        return math.sqrt(4 * d.spring_stiffness * d.prestretch / d.mass)
+
+    @property
+    def w_d(self) -> float:
+        """Drive frequency (rad/s); tuned (``wd = w_t``) unless the config gives one."""
+        if self.drive.frequency_hz is None:
+            return self.w_t
+        return 2 * math.pi * self.drive.frequency_hz
+
+    @property
+    def scaling(self) -> Scaling:
+        """The SI <-> dimensionless conversion of this device."""
+        return Scaling(w_t=self.w_t, radius=self.device.radius)
+
+    @property
+    def coeffs(self) -> Coeffs:
+        """Dimensionless groups (see :class:`Coeffs`)."""
+        d = self.device
+        i_wt2 = d.inertia_inplane * self.w_t**2
+        l0 = d.spring_length / d.radius
+        return Coeffs(
+            j=d.inertia_axial / d.inertia_inplane,
+            iota=d.inertia_inplane / (d.mass * d.radius**2),
+            kt=d.torsion_stiffness / i_wt2,
+            kt3=d.torsion_cubic / i_wt2,
+            ks=d.spring_stiffness * d.radius**2 / i_wt2,
+            l0=l0,
+            lu=l0 * (1.0 - d.prestretch),
+            delta=d.prestretch,
+            mu_t=1.0 / d.q_tilt,
+            mu_z=(self.w_b / self.w_t) / d.q_bounce,
+            phi_amp=self.drive.amplitude,
+            nu=self.w_d / self.w_t,
+        )
+
+    def eps(self, rate: float) -> float:
+        """Small parameter of the expansion for an input rate (rad/s): ``|rate| / w_t``."""
+        return abs(rate) / self.w_t
+
+    def with_drive(self, amplitude: float | None = None,
+                   frequency_hz: float | None = None) -> 'Config':
+        """Return a copy with the drive amplitude and/or frequency replaced (validated)."""
+        drive = Drive(
+            amplitude=self.drive.amplitude if amplitude is None else float(amplitude),
+            frequency_hz=self.drive.frequency_hz if frequency_hz is None else frequency_hz)
+        _check_drive(drive)
+        return Config(device=self.device, drive=drive, source=self.source)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The configuration as the YAML mapping it was read from (SI)."""
+        return {'device': asdict(self.device), 'drive': asdict(self.drive)}
+
+    def summary(self) -> dict[str, float]:
+        """Derived numbers a user wants to see: frequencies, Q, detuning, nonlinear groups."""
+        c = self.coeffs
+        from gyro_sim.model import cubic  # local: cubic imports this module
+        return {
+            'tilt natural frequency w_t/2pi (Hz)': self.w_t / (2 * math.pi),
+            'bounce natural frequency w_b/2pi (Hz)': self.w_b / (2 * math.pi),
+            'drive frequency wd/2pi (Hz)': self.w_d / (2 * math.pi),
+            'Q tilt': self.device.q_tilt,
+            'Q bounce': self.device.q_bounce,
+            'drive amplitude Phi (rad)': c.phi_amp,
+            'wd / w_t': c.nu,
+            'w_b / w_t': self.w_b / self.w_t,
+            'I3 / I': c.j,
+            'spring share of tilt stiffness': 1.0 - c.kt,
+            'cubic tilt stiffness c3': cubic.tilt_cubic_stiffness(c),
+            'drive stiffening c_phi': cubic.drive_stiffening(c),
+            'mean drive detuning c_phi Phi^2 / 4': cubic.drive_stiffening(c) * c.phi_amp**2 / 4,
+            'eps at 1 rad/s': self.eps(1.0),
+            'contact tilt gap / R (rad)': self.device.gap / self.device.radius,
+        }
+
+
+def _number(section: dict, key: str, where: str, *, allow_none: bool = False) -> float | None:
+    if key not in section:
+        raise ConfigError(f'{where}.{key}: missing')
+    value = section[key]
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(f'{where}.{key}: expected a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        raise ConfigError(f'{where}.{key}: must be finite, got {value!r}')
+    return value
+
+
+def _positive(section: dict, key: str, where: str) -> float:
+    value = _number(section, key, where)
+    if value <= 0:
+        raise ConfigError(f'{where}.{key}: must be > 0 ({_DEVICE_KEYS.get(key, "")}), '
+                          f'got {value!r}')
+    return value
+
+
+def _check_drive(drive: Drive) -> None:
+    if not 0 <= drive.amplitude <= MAX_DRIVE_AMPLITUDE:
+        raise ConfigError(
+            f'drive.amplitude: {drive.amplitude!r} rad is outside [0, {MAX_DRIVE_AMPLITUDE}]: '
+            'beyond the small-angle regime of the model')
+    if drive.frequency_hz is not None and not drive.frequency_hz > 0:
+        raise ConfigError(f'drive.frequency_hz: must be > 0 or null (tuned), '
+                          f'got {drive.frequency_hz!r}')
+
+
+def config_from_dict(data: Any, source: str = '<dict>') -> Config:
+    """Validate a configuration mapping (MODEL.md section 3a keys, SI) into a :class:`Config`."""
+    if not isinstance(data, dict):
+        raise ConfigError(f'{source}: expected a mapping with sections device and drive')
+    for section in ('device', 'drive'):
+        if not isinstance(data.get(section), dict):
+            raise ConfigError(f'{section}: missing or not a mapping')
+    dev, drv = data['device'], data['drive']
+    for where, section, known in (('device', dev, _DEVICE_KEYS), ('drive', drv, _DRIVE_KEYS)):
+        unknown = sorted(set(section) - set(known))
+        if unknown:
+            raise ConfigError(f'{where}.{unknown[0]}: unknown key (known: {", ".join(known)})')
+
+    mass = _positive(dev, 'mass', 'device')
+    radius = _positive(dev, 'radius', 'device')
+    inertia = _number(dev, 'inertia_inplane', 'device', allow_none=True)
+    inertia_axial = _number(dev, 'inertia_axial', 'device', allow_none=True)
+    inertia = mass * radius**2 / 4 if inertia is None else inertia
+    inertia_axial = mass * radius**2 / 2 if inertia_axial is None else inertia_axial
+    if inertia <= 0:
+        raise ConfigError(f'device.inertia_inplane: must be > 0 (kg m^2), got {inertia!r}')
+    if inertia_axial <= 0:
+        raise ConfigError(f'device.inertia_axial: must be > 0 (kg m^2), got {inertia_axial!r}')
+    if inertia_axial > 2 * inertia * (1 + 1e-12):
+        raise ConfigError(
+            f'device.inertia_axial: {inertia_axial!r} exceeds 2 * inertia_inplane: no rigid body '
+            'has I3 > I1 + I2 (triangle inequality of principal moments)')
+    prestretch = _number(dev, 'prestretch', 'device')
+    if not 0 < prestretch < 1:
+        raise ConfigError(f'device.prestretch: Delta = (l0 - lu) / l0 must be in (0, 1) for '
+                          f'springs under tension, got {prestretch!r}')
+    torsion = _number(dev, 'torsion_stiffness', 'device')
+    if torsion < 0:
+        raise ConfigError(f'device.torsion_stiffness: must be >= 0 (N m / rad), got {torsion!r}')
+    device = Device(
+        mass=mass, radius=radius, inertia_inplane=inertia, inertia_axial=inertia_axial,
+        torsion_stiffness=torsion,
+        torsion_cubic=_number(dev, 'torsion_cubic', 'device'),
+        spring_stiffness=_positive(dev, 'spring_stiffness', 'device'),
+        spring_length=_positive(dev, 'spring_length', 'device'),
+        prestretch=prestretch,
+        q_tilt=_positive(dev, 'q_tilt', 'device'),
+        q_bounce=_positive(dev, 'q_bounce', 'device'),
+        gap=_positive(dev, 'gap', 'device'),
+    )
+    if device.gap >= device.radius:
+        raise ConfigError(f'device.gap: {device.gap!r} m is not small against the radius '
+                          f'{device.radius!r} m: the tilts would not be small before contact')
+    drive = Drive(amplitude=_number(drv, 'amplitude', 'drive'),
+                  frequency_hz=_number(drv, 'frequency_hz', 'drive', allow_none=True))
+    _check_drive(drive)
+    config = Config(device=device, drive=drive, source=source)
+    if device.torsion_cubic < 0 and config.coeffs.kt3 < -1.0:
+        raise ConfigError('device.torsion_cubic: softening so strong that the tilt stiffness '
+                          'vanishes at tilts below 1 rad')
+    return config
+
+
+def config_dir() -> Path:
+    """The folder holding the shipped configurations (source tree or installed share/)."""
+    here = Path(__file__).resolve().parents[2] / 'config'
+    if here.is_dir():
+        return here
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        return Path(get_package_share_directory('gyro_sim')) / 'config'
+    except (ImportError, LookupError):
+        return here
+
+
+def load_config(path: str | Path | None = None) -> Config:
+    """Read and validate a YAML configuration; None or a bare name picks a shipped one."""
+    if path is None:
+        path = 'default'
+    p = Path(path)
+    if not p.suffix and not p.exists():
+        p = config_dir() / f'{p.name}.yaml'
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(f'{p}: cannot read configuration ({exc.strerror})') from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{p}: not valid YAML ({exc})') from None
+    return config_from_dict(data, source=str(p))

@@ -27,7 +27,7 @@ ARGS = (*Q, *QD, *QDD, *PHI, *OM, *OMD, F3, *PAR)
 
 def lagrangian(order: int | None = None):
     """
-    The dimensionless Lagrangian of MODEL.md section 3.
+    Build the dimensionless Lagrangian of MODEL.md section 3.
 
     With ``order`` set, every small quantity (tilts, bounce, drive angle and their rates) is
     multiplied by EPS, sin/cos/sqrt are replaced by their series, and every product is

@@ -23,7 +23,7 @@ class Table:
 
     @staticmethod
     def constant(value) -> 'Table':
-        """A constant vector."""
+        """Return a constant vector."""
         return Table(np.zeros(1), np.asarray(value, dtype=float).reshape(1, 3))
 
     @staticmethod
@@ -55,7 +55,7 @@ class Table:
         return out
 
     def slope(self, t: float) -> np.ndarray:
-        """Derivative on the segment that starts at or before ``t`` (zero outside the table)."""
+        """Return the slope on the segment that starts at or before ``t`` (zero outside)."""
         if len(self.t) < 2 or t < self.t[0] or t >= self.t[-1]:
             return np.zeros(3)
         i = int(np.searchsorted(self.t, t, side='right')) - 1

@@ -187,11 +187,11 @@ class Config:
         return Config(device=self.device, drive=drive, source=self.source)
 
     def to_dict(self) -> dict[str, Any]:
-        """The configuration as the YAML mapping it was read from (SI)."""
+        """Return the configuration as the YAML mapping it was read from (SI)."""
         return {'device': asdict(self.device), 'drive': asdict(self.drive)}
 
     def summary(self) -> dict[str, float]:
-        """Derived numbers a user wants to see: frequencies, Q, detuning, nonlinear groups."""
+        """Return the derived numbers a user wants: frequencies, Q, detuning, nonlinear groups."""
         c = self.coeffs
         from gyro_sim.model import cubic  # local: cubic imports this module
         return {

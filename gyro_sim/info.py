@@ -13,40 +13,11 @@ import platform
 import sys
 
 from gyro_sim import __version__
+from gyro_sim.model.params import config_dir, config_dir_candidates, find_config_dir
 from gyro_sim.ros.dds_env import DISCOVERY_RANGE_VAR, DOMAIN_ID_VAR, LOOPBACK_RANGE
 
-PACKAGE_NAME = 'gyro_sim'
-
-
-def config_dir_candidates(environ: Mapping[str, str] = os.environ) -> list[Path]:
-    """
-    List the places where the ``config/`` directory of gyro_sim may be, in search order.
-
-    First the source checkout (the package is imported from it when installed editable), then
-    ``share/gyro_sim/config`` under each ``AMENT_PREFIX_PATH`` entry (a colcon install) and
-    under ``sys.prefix`` (a pip install); each place once.
-
-    :param environ: the environment holding ``AMENT_PREFIX_PATH``
-    :returns: the candidate directories, existing or not
-    """
-    prefixes = [p for p in environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
-    prefixes.append(sys.prefix)
-    candidates = [Path(__file__).resolve().parent.parent / 'config']
-    candidates.extend(Path(p) / 'share' / PACKAGE_NAME / 'config' for p in prefixes)
-    return list(dict.fromkeys(candidates))
-
-
-def find_config_dir(environ: Mapping[str, str] = os.environ) -> Path | None:
-    """
-    Return the first existing ``config/`` directory of gyro_sim, or None.
-
-    :param environ: the environment holding ``AMENT_PREFIX_PATH``
-    :returns: see ``config_dir_candidates()`` for the search order
-    """
-    for candidate in config_dir_candidates(environ):
-        if candidate.is_dir():
-            return candidate
-    return None
+# The config search lives with the loader; info re-exports it under its historical names.
+__all__ = ['add_arguments', 'config_dir_candidates', 'find_config_dir', 'report_lines', 'run']
 
 
 def _rclpy_status() -> str:
@@ -78,12 +49,12 @@ def report_lines(environ: Mapping[str, str] = os.environ) -> list[str]:
     :param environ: the environment whose ROS settings are reported
     :returns: the lines, without newlines
     """
-    config_dir = find_config_dir(environ)
-    if config_dir is None:
+    found = config_dir(environ)
+    if not found.is_dir():
         searched = ', '.join(str(p) for p in config_dir_candidates(environ))
         config_text = f'not found (looked in {searched})'
     else:
-        config_text = str(config_dir)
+        config_text = str(found)
     return [
         f'gyro_sim: {__version__} ({Path(__file__).resolve().parent})',
         f'python: {platform.python_version()} ({sys.executable})',

@@ -8,9 +8,12 @@ time is measured in units of ``1 / w_t`` (``tau = w_t t``), lengths in units of 
 dimensionless groups every model reads.
 """
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 import math
+import os
 from pathlib import Path
+import sys
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -20,6 +23,7 @@ from gyro_sim.errors import ConfigError
 
 #: Drive amplitudes above this are beyond the small-angle expansion of the cubic model (rad).
 MAX_DRIVE_AMPLITUDE = 0.3
+PACKAGE_NAME = 'gyro_sim'
 STANDARD_GRAVITY = 9.80665
 
 _DEVICE_KEYS = {
@@ -303,16 +307,47 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
     return config
 
 
-def config_dir() -> Path:
-    """The folder holding the shipped configurations (source tree or installed share/)."""
-    here = Path(__file__).resolve().parents[2] / 'config'
-    if here.is_dir():
-        return here
-    try:
-        from ament_index_python.packages import get_package_share_directory
-        return Path(get_package_share_directory('gyro_sim')) / 'config'
-    except (ImportError, LookupError):
-        return here
+def config_dir_candidates(environ: Mapping[str, str] | None = None) -> list[Path]:
+    """
+    List the places where the ``config/`` directory of gyro_sim may be, in search order.
+
+    First the source checkout (the package is imported from it when installed editable), then
+    ``share/gyro_sim/config`` under each ``AMENT_PREFIX_PATH`` entry (a colcon install) and
+    under ``sys.prefix`` (a pip install); each place once. No ROS module is imported.
+
+    :param environ: the environment holding ``AMENT_PREFIX_PATH`` (default ``os.environ``)
+    :returns: the candidate directories, existing or not
+    """
+    environ = os.environ if environ is None else environ
+    prefixes = [p for p in environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
+    prefixes.append(sys.prefix)
+    candidates = [Path(__file__).resolve().parents[2] / 'config']
+    candidates.extend(Path(p) / 'share' / PACKAGE_NAME / 'config' for p in prefixes)
+    return list(dict.fromkeys(candidates))
+
+
+def find_config_dir(environ: Mapping[str, str] | None = None) -> Path | None:
+    """
+    Return the first existing ``config/`` directory of gyro_sim, or None.
+
+    :param environ: the environment holding ``AMENT_PREFIX_PATH`` (default ``os.environ``)
+    :returns: see :func:`config_dir_candidates` for the search order
+    """
+    for candidate in config_dir_candidates(environ):
+        if candidate.is_dir():
+            return candidate
+    return None
+
+
+def config_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """
+    Return the folder holding the shipped configurations (source tree or installed share/).
+
+    The first existing candidate of :func:`config_dir_candidates`; when none exists, the
+    source-tree one, so that a missing file is reported under a meaningful path.
+    """
+    found = find_config_dir(environ)
+    return found if found is not None else config_dir_candidates(environ)[0]
 
 
 def load_config(path: str | Path | None = None) -> Config:

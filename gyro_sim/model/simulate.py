@@ -1,0 +1,131 @@
+"""
+One front door to all three models: run an input history, get states and demodulated output.
+
+:func:`run` returns, at the requested sample times, the SI tilt/bounce state and the complex
+amplitudes ``Z_1`` (beta, axis 1) and ``Z_2`` (alpha, axis 2) that the sense electronics see.
+For ``full`` and ``cubic`` the amplitudes come from demodulating the integrated tilts
+(:func:`gyro_sim.model.electronics.demodulate`, a one-period window ending at each sample);
+for ``slow`` they are the state itself and the tilts are reconstructed from them.
+"""
+
+from collections.abc import Callable
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from gyro_sim.model import electronics, integrate, slow
+from gyro_sim.model.inputs import Inputs
+from gyro_sim.model.params import Config
+
+MODELS = ('slow', 'cubic', 'full')
+#: Largest internal step of the slow flow, in drive periods.
+SLOW_MAX_STEP_PERIODS = 8.0
+
+
+@dataclass(frozen=True)
+class Run:
+    """Samples of one run: times (s), SI state, complex amplitudes (rad) and true rates."""
+
+    t: np.ndarray          # (n,)
+    state: np.ndarray      # (n, 6): alpha, alpha_rate, beta, beta_rate, z, z_rate (SI)
+    z1: np.ndarray         # (n,) complex: beta against the drive (axis 1, rate about E1)
+    z2: np.ndarray         # (n,) complex: alpha against the drive (axis 2, rate about E2)
+    true_rate: np.ndarray  # (n, 3) rad/s
+
+
+def _segments(config: Config, inputs: Inputs, t_end: float):
+    sc = config.scaling
+    edges = inputs.breakpoints(0.0, t_end)
+    segs = np.array([inputs.segment(t, sc) for t in edges[:-1]])
+    return sc.tau(edges), segs
+
+
+def run(config: Config, inputs: Inputs, duration: float, sample_rate: float,
+        model: str = 'slow', initial: np.ndarray | None = None,
+        progress: Callable[[float], None] | None = None,
+        slow_order: str = 'floquet') -> Run:
+    """
+    Simulate ``duration`` seconds and sample at ``sample_rate`` Hz, from t = 0.
+
+    ``initial`` is the SI state (alpha, alpha_rate, beta, beta_rate, z, z_rate); zeros if
+    None. ``progress`` is called with the fraction done.
+    """
+    if model not in MODELS:
+        raise ValueError(f'unknown model {model!r} (one of {", ".join(MODELS)})')
+    n = int(math.floor(duration * sample_rate + 1e-9)) + 1
+    t = np.arange(n) / sample_rate
+    sc = config.scaling
+    x0 = np.zeros(6) if initial is None else sc.state_from_si(initial)
+    tau_edges, segs = _segments(config, inputs, t[-1])
+    if model == 'slow':
+        state, z1, z2 = _run_slow(config, slow.slow_flow(config, slow_order), tau_edges, segs,
+                                  sc.tau(t), x0, progress)
+    else:
+        state, z1, z2 = _run_fast(config, model, tau_edges, segs, sc.tau(t), x0, progress)
+    return Run(t=t, state=sc.state_to_si(state), z1=z1, z2=z2,
+               true_rate=inputs.angular_velocity(t))
+
+
+def _run_fast(config, model, tau_edges, segs, tau, x0, progress):
+    c = config.coeffs
+    per = 2 * math.pi / c.nu
+    fine = np.arange(0.0, tau[-1] + per / electronics.DEMOD_SAMPLES / 2,
+                     per / electronics.DEMOD_SAMPLES)
+    grid = np.union1d(fine, tau)
+    states = integrate.solve(model, c, segs, tau_edges, x0, grid, progress=progress)
+    on_fine = np.isin(grid, fine)
+    theta = c.nu * fine
+    za = electronics.demodulate(theta, states[on_fine, 0])
+    zb = electronics.demodulate(theta, states[on_fine, 2])
+    at = np.searchsorted(grid, tau)
+    z1 = np.interp(tau, fine, zb.real) + 1j * np.interp(tau, fine, zb.imag)
+    z2 = np.interp(tau, fine, za.real) + 1j * np.interp(tau, fine, za.imag)
+    return states[at], z1, z2
+
+
+def reconstruct(c, s: np.ndarray, tau: np.ndarray, segs: np.ndarray, tau_edges: np.ndarray):
+    """Fast tilts (n x 4: alpha, alpha', beta, beta') from slow states (n x 4) at ``tau``."""
+    th = c.nu * tau
+    cs, sn = np.cos(th), np.sin(th)
+    i = np.clip(np.searchsorted(tau_edges, tau, side='right') - 1, 0, len(segs) - 1)
+    seg = segs[i]
+    om = seg[:, 1:4] + seg[:, 4:7] * (tau - seg[:, 0])[:, None]
+    h = c.j - 1.0
+    alpha_qs = -(seg[:, 4] + h * om[:, 1] * om[:, 2])
+    beta_qs = -(seg[:, 5] - h * om[:, 0] * om[:, 2])
+    out = np.empty((len(tau), 4))
+    out[:, 0] = s[:, 0] * cs + s[:, 1] * sn + alpha_qs
+    out[:, 1] = c.nu * (-s[:, 0] * sn + s[:, 1] * cs)
+    out[:, 2] = s[:, 2] * cs + s[:, 3] * sn + beta_qs
+    out[:, 3] = c.nu * (-s[:, 2] * sn + s[:, 3] * cs)
+    return out
+
+
+def initial_slow_state(c, x0: np.ndarray) -> np.ndarray:
+    """Slow state of a tilt state at drive phase 0: ``a_c = alpha, a_s = alpha' / nu``."""
+    return np.array([x0[0], x0[1] / c.nu, x0[2], x0[3] / c.nu, x0[4], x0[5]])
+
+
+def _run_slow(config, flow, tau_edges, segs, tau, x0, progress):
+    c = config.coeffs
+    x = initial_slow_state(c, x0)
+    out = np.empty((len(tau), 6))
+    out[0] = x
+    max_step = SLOW_MAX_STEP_PERIODS * flow.period
+    report = max(1, len(tau) // 100)
+    for i in range(1, len(tau)):
+        t0, t1 = tau[i - 1], tau[i]
+        # split the step at input breakpoints
+        inner = tau_edges[(tau_edges > t0) & (tau_edges < t1)]
+        for a, b in zip(np.concatenate([[t0], inner]), np.concatenate([inner, [t1]])):
+            k = min(int(np.searchsorted(tau_edges, a, side='right')) - 1, len(segs) - 1)
+            slow.advance(x, a, b, segs[k], flow.l0, flow.l3, flow.k, flow.nl, c.mu_z, max_step)
+        out[i] = x
+        if progress is not None and i % report == 0:
+            progress(i / (len(tau) - 1))
+    tilts = reconstruct(c, out[:, :4], tau, segs, tau_edges)
+    state = np.column_stack([tilts, out[:, 4:]])
+    z2 = out[:, 0] + 1j * out[:, 1]
+    z1 = out[:, 2] + 1j * out[:, 3]
+    return state, z1, z2

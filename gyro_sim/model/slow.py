@@ -1,0 +1,360 @@
+"""
+Slow flow of the tilts (MODEL.md section 4.3): multiple scales on the cubic model.
+
+State ``s = (a_c, a_s, b_c, b_s)``: the in-phase (drive velocity, ``cos theta``) and quadrature
+(drive position, ``sin theta``) amplitudes of ``alpha`` and ``beta``, ``theta = nu tau``, i.e.
+exactly what the demodulator of :mod:`gyro_sim.model.electronics` measures, plus the bounce
+``(zeta, zeta')``. Written with the complex amplitudes of ``e^{i theta}``,
+``alpha = A e^{i theta} + c.c.`` (``A = (a_c - i a_s) / 2``), removing secular terms gives
+``2 i nu A' + E_alpha(A, B) = 0`` and the same for ``B``, with (first order in eps, where the
+quadratic drive-tilt terms act through their square, see ``docs/model.md``)
+
+``E_alpha = D_alpha A + P_alpha conj(A) + j Phi nu om2 / 2 + (j-2) i nu om3 B + N_alpha``,
+``E_beta = D_beta B + P_beta conj(B) - j Phi nu om1 / 2 + (2-j) i nu om3 A + N_beta``,
+``D = 1 - nu^2 + i mu nu + Phi^2 q``,
+``q_alpha = c_phi/2 - (j nu^2 - kp)^2/4 + (j nu^2 + kp)^2 / (4 (4 nu^2 - 1))``,
+``q_beta = c_phi/2 - kp^2/4 + (j nu^2 - kp/2)^2 / (4 nu^2 - 1)``,
+``P_alpha = ((j nu^2 - kp)^2 - c_phi) Phi^2 / 4``, ``P_beta = (kp^2 - c_phi) Phi^2 / 4``,
+and the cubic terms ``N_alpha = 3 c3 |A|^2 A + h nu^2 (B^2 conj(A) - 2 |B|^2 A)
++ c_z <zeta^2> A``, ``N_beta = 3 c3 |B|^2 B + h nu^2 (A^2 conj(B) - 2 |A|^2 B)
++ c_z <zeta^2> B`` (``h = j - 1``). The two axes differ because the drive prescribes the
+third 1-2-3 Euler angle (MODEL.md section 3).
+
+Two orders of the linear part (``order``):
+
+- ``'first'``: the closed form above.
+- ``'floquet'`` (default): the linear part and the rate forcing are matched to the exact
+  linearization of the full model about the driven, untilted rotor: ``L0 = D log(Psi) D^-1 / T``
+  from its monodromy matrix ``Psi`` over one drive period ``T`` and the demodulation map ``D``,
+  and the forcing set so the steady state equals the full model's periodic response. This
+  carries the expansion of the linear part to every order in ``Phi`` (the next-order terms
+  the leading order misses at paper-like parameters, where ``eps`` multiplies large
+  coefficients) and is exact for constant inputs; the cubic terms stay first order.
+
+The normal rate's coupling, the centrifugal shifts ``-h (om2^2 - om3^2)`` and the slow
+quasi-static tilts ``alpha_qs = -(om1' + h om2 om3)``, ``beta_qs = -(om2' - h om1 om3)`` are
+first order in both. The bounce is linear between steps: an exactly integrated damped
+oscillator with the drive's mean stiffening and the tilts' mean coupling.
+
+Validity (see :func:`validity`): slow inputs (rates well below the drive frequency, change
+over many drive periods), small damping and detuning, tilts well below 1 rad.
+"""
+
+from dataclasses import dataclass
+from functools import lru_cache
+import math
+
+import numpy as np
+from scipy.linalg import logm
+
+from gyro_sim.model import cubic, electronics, integrate
+from gyro_sim.model.jit import jit
+from gyro_sim.model.params import Coeffs, Config
+
+ORDERS = ('floquet', 'first')
+
+
+@dataclass(frozen=True)
+class SlowFlow:
+    """Coefficients of the slow flow ``s' = (L0 + om3 L3) s + K om + first-order terms``."""
+
+    order: str
+    c: Coeffs
+    l0: np.ndarray   # 4 x 4
+    l3: np.ndarray   # 4 x 4, per unit om3
+    k: np.ndarray    # 4 x 3, per unit om
+    nl: np.ndarray   # (h, c3, c_z, nu, iota*kz + iota*c_zphi*Phi^2/2, iota*c_z)
+
+    @property
+    def period(self) -> float:
+        """Drive period in tau."""
+        return 2 * math.pi / self.c.nu
+
+
+def closed_form_terms(c: Coeffs) -> tuple[complex, complex, complex, complex]:
+    """``(D_alpha, P_alpha, D_beta, P_beta)`` of the first-order slow flow at rest."""
+    _, kp, _, c_phi, _, _, _ = cubic.potential_coeffs(c)
+    j, nu, phi2 = c.j, c.nu, c.phi_amp**2
+    q_a = c_phi / 2 - (j * nu**2 - kp) ** 2 / 4 + (j * nu**2 + kp) ** 2 / (4 * (4 * nu**2 - 1))
+    q_b = c_phi / 2 - kp**2 / 4 + (j * nu**2 - kp / 2) ** 2 / (4 * nu**2 - 1)
+    base = 1 - nu**2 + 1j * c.mu_t * nu
+    p_a = ((j * nu**2 - kp) ** 2 - c_phi) * phi2 / 4
+    p_b = (kp**2 - c_phi) * phi2 / 4
+    return base + phi2 * q_a, p_a, base + phi2 * q_b, p_b
+
+
+def _z_rhs_linear(c: Coeffs, s: np.ndarray, om: np.ndarray) -> np.ndarray:
+    """First-order linear slow flow ``s'`` (closed form) at state ``s`` and rate ``om``."""
+    d_a, p_a, d_b, p_b = closed_form_terms(c)
+    nu, j = c.nu, c.j
+    a = (s[0] - 1j * s[1]) / 2
+    b = (s[2] - 1j * s[3]) / 2
+    coriolis = j * c.phi_amp * nu / 2
+    e_a = d_a * a + p_a * np.conj(a) + coriolis * om[1] + (j - 2) * 1j * nu * om[2] * b
+    e_b = d_b * b + p_b * np.conj(b) - coriolis * om[0] + (2 - j) * 1j * nu * om[2] * a
+    da = 1j / (2 * nu) * e_a
+    db = 1j / (2 * nu) * e_b
+    return np.array([2 * da.real, -2 * da.imag, 2 * db.real, -2 * db.imag])
+
+
+def _matrices_first_order(c: Coeffs):
+    basis = np.eye(4)
+    zero = np.zeros(3)
+    l0 = np.column_stack([_z_rhs_linear(c, e, zero) for e in basis])
+    l3 = np.column_stack([_z_rhs_linear(c, e, np.array([0, 0, 1.0])) for e in basis]) - l0
+    k = np.column_stack([_z_rhs_linear(c, np.zeros(4), om) for om in np.eye(3)])
+    return l0, l3, k
+
+
+def _monodromy(c: Coeffs, seg: np.ndarray):
+    """Tilt transition matrices over one period (samples x 4 x 4) of the full model, by FD."""
+    period = 2 * math.pi / c.nu
+    n = electronics.DEMOD_SAMPLES
+    taus = np.linspace(0.0, period, n + 1)
+    edges = np.array([0.0, period])
+    base = electronics.periodic_orbit('full', c, seg)
+    x0 = base[0]
+    h = 1e-7
+    phis = np.empty((n + 1, 4, 4))
+    for col, k in enumerate((0, 1, 2, 3)):
+        dx = np.zeros(6)
+        dx[k] = h
+        plus = integrate.solve('full', c, seg, edges, x0 + dx, taus)
+        minus = integrate.solve('full', c, seg, edges, x0 - dx, taus)
+        phis[:, :, col] = ((plus - minus) / (2 * h))[:, :4]
+    return phis
+
+
+def _demod_map(c: Coeffs, phis: np.ndarray) -> np.ndarray:
+    """``D``: tilt state at the end of a window -> demodulated amplitudes over that window."""
+    n = electronics.DEMOD_SAMPLES
+    theta = np.linspace(0.0, 2 * math.pi, n + 1)[1:]
+    ref = np.exp(1j * theta)
+    psi_inv = np.linalg.inv(phis[-1])
+    d = np.empty((4, 4))
+    for row, (k, part) in enumerate(((0, 'r'), (0, 'i'), (2, 'r'), (2, 'i'))):
+        z = 2.0 * np.mean(ref[:, None] * phis[1:, k, :], axis=0)  # window from its start
+        d[row] = (z.real if part == 'r' else z.imag) @ psi_inv
+    return d
+
+
+def _matrices_floquet(config: Config):
+    c = config.coeffs
+    seg0 = electronics.rest_segment(config, np.zeros(3))
+    phis = _monodromy(c, seg0)
+    d = _demod_map(c, phis)
+    period = 2 * math.pi / c.nu
+    lam = np.real(logm(phis[-1])) / period
+    l0 = d @ lam @ np.linalg.inv(d)
+    # Steady response per unit rate (dimensionless), from the full model's periodic orbits.
+    w_t = config.w_t
+    r = electronics.CALIBRATION_RATE
+    dz = np.empty((4, 3))
+    for axis in range(3):
+        rate = np.zeros(3)
+        rate[axis] = r
+        z1p, z2p = electronics.steady_response(config, rate)
+        z1m, z2m = electronics.steady_response(config, -rate)
+        za, zb = (z2p - z2m) / (2 * r / w_t), (z1p - z1m) / (2 * r / w_t)
+        dz[:, axis] = (za.real, za.imag, zb.real, zb.imag)
+    k = -l0 @ dz
+    # Normal-rate coupling: Floquet at +/- a small om3 (the forcing above is at om3 = 0).
+    h3 = r / w_t
+    l3 = np.zeros((4, 4))
+    for sign in (1.0, -1.0):
+        seg = electronics.rest_segment(config, np.array([0.0, 0.0, sign * r]))
+        ph = _monodromy(c, seg)
+        l3 += sign * (_demod_map(c, ph) @ (np.real(logm(ph[-1])) / period)
+                      @ np.linalg.inv(_demod_map(c, ph)))
+    l3 /= 2 * h3
+    return l0, l3, k
+
+
+def steady_gains(flow: SlowFlow, w_t: float) -> tuple[complex, complex]:
+    """Small-rate steady complex gains ``(G_1, G_2)`` (rad per rad/s) of a slow flow."""
+    resp = -np.linalg.solve(flow.l0, flow.k) / w_t  # s* per unit rate (SI), 4 x 3
+    return complex(resp[2, 0], resp[3, 0]), complex(resp[0, 1], resp[1, 1])
+
+
+@lru_cache(maxsize=32)
+def slow_flow(config: Config, order: str = 'floquet') -> SlowFlow:
+    """Build (and cache per configuration) the slow flow of ``order`` (see module doc)."""
+    if order not in ORDERS:
+        raise ValueError(f'unknown slow-flow order {order!r} (one of {", ".join(ORDERS)})')
+    c = config.coeffs
+    if order == 'first':
+        l0, l3, k = _matrices_first_order(c)
+    else:
+        l0, l3, k = _matrices_floquet(config)
+    kz, _, c3, _, c_z, c_zphi, _ = cubic.potential_coeffs(c)
+    wb2 = c.iota * (kz + c_zphi * c.phi_amp**2 / 2)
+    nl = np.array([c.j - 1.0, c3, c_z, c.nu, wb2, c.iota * c_z])
+    return SlowFlow(order=order, c=c, l0=l0, l3=l3, k=k, nl=nl)
+
+
+@jit
+def _perturbation(s, om, l3, k, nl, zeta2, out):
+    """``s' - L0 s``: normal-rate coupling, forcing, centrifugal shifts, first-order cubic."""
+    h, c3, c_z, nu = nl[0], nl[1], nl[2], nl[3]
+    for m in range(4):
+        acc = 0.0
+        for n in range(4):
+            acc += om[2] * l3[m, n] * s[n]
+        for n in range(3):
+            acc += k[m, n] * om[n]
+        out[m] = acc
+    a = complex(s[0], -s[1]) * 0.5
+    b = complex(s[2], -s[3]) * 0.5
+    aa = (a * a.conjugate()).real
+    bb = (b * b.conjugate()).real
+    e_a = (3.0 * c3 * aa * a + h * nu * nu * (b * b * a.conjugate() - 2.0 * bb * a)
+           + c_z * zeta2 * a - h * (om[1] ** 2 - om[2] ** 2) * a)
+    e_b = (3.0 * c3 * bb * b + h * nu * nu * (a * a * b.conjugate() - 2.0 * aa * b)
+           + c_z * zeta2 * b - h * (om[0] ** 2 - om[2] ** 2) * b)
+    da = 1j / (2.0 * nu) * e_a
+    db = 1j / (2.0 * nu) * e_b
+    out[0] += 2.0 * da.real
+    out[1] -= 2.0 * da.imag
+    out[2] += 2.0 * db.real
+    out[3] -= 2.0 * db.imag
+
+
+@jit
+def _bounce_step(zeta, zeta_d, tau0, tau1, seg, wb2, mu_z):
+    """Exact step of ``zeta'' + mu_z zeta' + wb2 zeta = -f3(tau)`` with f3 linear in tau."""
+    f0 = seg[7] + seg[8] * (tau0 - seg[0])
+    f1 = seg[8]
+    p1 = -f1 / wb2
+    p0 = (-f0 - mu_z * p1) / wb2
+    u, v = zeta - p0, zeta_d - p1  # homogeneous part at tau0
+    dt = tau1 - tau0
+    g = 0.5 * mu_z
+    wd = math.sqrt(max(wb2 - g * g, 1e-300))
+    e = math.exp(-g * dt)
+    cs, sn = math.cos(wd * dt), math.sin(wd * dt)
+    u1 = e * (u * (cs + g / wd * sn) + v / wd * sn)
+    v1 = e * (v * (cs - g / wd * sn) - u * wb2 / wd * sn)
+    return u1 + p0 + p1 * dt, v1 + p1
+
+
+@jit
+def _expm4(a, out):
+    """``exp(a)`` of a 4 x 4 matrix: scaling and squaring with a 14-term Taylor series."""
+    norm = 0.0
+    for m in range(4):
+        row = 0.0
+        for n in range(4):
+            row += abs(a[m, n])
+        norm = max(norm, row)
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0)
+    scale = 0.5**squarings
+    term = np.eye(4)
+    out[:, :] = np.eye(4)
+    tmp = np.empty((4, 4))
+    for i in range(1, 15):
+        for m in range(4):
+            for n in range(4):
+                acc = 0.0
+                for q in range(4):
+                    acc += term[m, q] * a[q, n]
+                tmp[m, n] = acc * scale / i
+        term[:, :] = tmp
+        out += term
+    for _ in range(squarings):
+        for m in range(4):
+            for n in range(4):
+                acc = 0.0
+                for q in range(4):
+                    acc += out[m, q] * out[q, n]
+                tmp[m, n] = acc
+        out[:, :] = tmp
+
+
+@jit
+def _matvec(a, x, out):
+    for m in range(4):
+        acc = 0.0
+        for n in range(4):
+            acc += a[m, n] * x[n]
+        out[m] = acc
+
+
+@jit
+def om_at(seg, t, axis):
+    """Rate component ``axis`` of input segment ``seg`` at ``t``."""
+    return seg[1 + axis] + seg[4 + axis] * (t - seg[0])
+
+
+@jit
+def _rates(seg, t, out):
+    for axis in range(3):
+        out[axis] = om_at(seg, t, axis)
+
+
+@jit
+def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step):
+    """
+    Advance the slow state ``x = (a_c, a_s, b_c, b_s, zeta, zeta')`` in place to ``tau1``.
+
+    Lawson RK4 (integrating factor ``exp(L0 h)`` exact, the perturbation by RK4) in equal
+    steps of at most ``max_step``; the bounce by its exact linear step.
+    """
+    n_steps = max(1, int(math.ceil((tau1 - tau0) / max_step - 1e-9)))
+    h = (tau1 - tau0) / n_steps
+    e_half = np.empty((4, 4))
+    e_full = np.empty((4, 4))
+    _expm4(l0 * (0.5 * h), e_half)
+    _expm4(l0 * h, e_full)
+    k1, k2, k3, k4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    s, es, eh, y, om = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(3)
+    for i in range(n_steps):
+        t = tau0 + i * h
+        s[:] = x[:4]
+        zeta, zeta_d = x[4], x[5]
+        # Bounce stiffness with the drive's and the tilts' mean coupling; <zeta^2> for tilts.
+        _rates(seg, t, om)
+        mean_tilt2 = 0.125 * (s[0] ** 2 + s[1] ** 2 + s[2] ** 2 + s[3] ** 2)
+        wb2 = max(nl[4] - om[0] ** 2 - om[1] ** 2 + nl[5] * mean_tilt2, 1e-12)
+        zq = -(seg[7] + seg[8] * (t - seg[0])) / wb2
+        zeta2 = zq * zq + 0.5 * ((zeta - zq) ** 2 + zeta_d**2 / wb2)
+        # Lawson RK4: s1 = E s + h/6 (E k1 + 2 E_h (k2 + k3) + k4).
+        _perturbation(s, om, l3, k, nl, zeta2, k1)
+        for m in range(4):
+            y[m] = s[m] + 0.5 * h * k1[m]
+        _matvec(e_half, y, eh)
+        _rates(seg, t + 0.5 * h, om)
+        _perturbation(eh, om, l3, k, nl, zeta2, k2)
+        _matvec(e_half, s, eh)
+        for m in range(4):
+            y[m] = eh[m] + 0.5 * h * k2[m]
+        _perturbation(y, om, l3, k, nl, zeta2, k3)
+        _matvec(e_half, k3, y)
+        _matvec(e_full, s, es)
+        for m in range(4):
+            y[m] = es[m] + h * y[m]
+        _rates(seg, t + h, om)
+        _perturbation(y, om, l3, k, nl, zeta2, k4)
+        _matvec(e_full, k1, y)
+        for m in range(4):
+            k2[m] += k3[m]
+        _matvec(e_half, k2, eh)
+        for m in range(4):
+            x[m] = es[m] + h / 6.0 * (y[m] + 2.0 * eh[m] + k4[m])
+        x[4], x[5] = _bounce_step(zeta, zeta_d, t, t + h, seg, wb2, mu_z)
+    return x
+
+
+def validity(config: Config, rate_si: np.ndarray, max_tilt: float) -> list[str]:
+    """Reasons (empty if none) why the slow flow may be inaccurate for these inputs."""
+    c = config.coeffs
+    reasons = []
+    om = float(np.max(np.abs(rate_si))) / config.w_t
+    if om > 0.05:
+        reasons.append(f'input rate {om:.3g} w_t is not small against the tilt frequency')
+    if abs(c.nu - 1) > 0.1:
+        reasons.append(f'drive detuned by {abs(c.nu - 1):.3g} from the tilt resonance')
+    if c.mu_t > 0.05:
+        reasons.append(f'tilt damping 1/Q = {c.mu_t:.3g} is not small')
+    if max_tilt > 0.1:
+        reasons.append(f'tilt {max_tilt:.3g} rad is beyond the weakly nonlinear range')
+    return reasons

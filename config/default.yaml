@@ -15,7 +15,7 @@ device:
   prestretch: 0.25         # Delta = (l0 - lu) / l0
   q_tilt: 1000
   q_bounce: 1000
-  gap: 4.0e-6              # m, rotor-substrate gap
+  gap: 5.0e-6              # m, rotor-substrate gap
 drive:
   amplitude: 0.05          # rad, Phi
   frequency_hz: null       # tuned: wd = w_t

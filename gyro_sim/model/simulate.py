@@ -4,7 +4,8 @@ One front door to all three models: run an input history, get states and demodul
 :func:`run` returns, at the requested sample times, the SI tilt/bounce state and the complex
 amplitudes ``Z_1`` (beta, axis 1) and ``Z_2`` (alpha, axis 2) that the sense electronics see.
 For ``full`` and ``cubic`` the amplitudes come from demodulating the integrated tilts
-(:func:`gyro_sim.model.electronics.demodulate`, a one-period window ending at each sample);
+(:func:`gyro_sim.model.electronics.demodulate`, averaged over each drive period and
+interpolated between period ends);
 for ``slow`` they are the state itself and the tilts are reconstructed from them.
 """
 
@@ -75,12 +76,24 @@ def _run_fast(config, model, tau_edges, segs, tau, x0, progress):
     grid = np.union1d(fine, tau)
     states = integrate.solve(model, c, segs, tau_edges, x0, grid, progress=progress)
     on_fine = np.isin(grid, fine)
+    # The demodulator averages over whole drive periods and updates at each period's end;
+    # samples in between interpolate linearly (NaN before the first period has ended).
+    n = electronics.DEMOD_SAMPLES
+    ends = slice(n, None, n)
     theta = c.nu * fine
-    za = electronics.demodulate(theta, states[on_fine, 0])
-    zb = electronics.demodulate(theta, states[on_fine, 2])
+    za = electronics.demodulate(theta, states[on_fine, 0])[ends]
+    zb = electronics.demodulate(theta, states[on_fine, 2])[ends]
+    t_ends = fine[ends]
     at = np.searchsorted(grid, tau)
-    z1 = np.interp(tau, fine, zb.real) + 1j * np.interp(tau, fine, zb.imag)
-    z2 = np.interp(tau, fine, za.real) + 1j * np.interp(tau, fine, za.imag)
+
+    def interp(z):
+        if not len(t_ends):
+            return np.full(len(tau), np.nan + 0j)
+        out = np.interp(tau, t_ends, z.real) + 1j * np.interp(tau, t_ends, z.imag)
+        out[tau < t_ends[0] - 1e-9] = np.nan
+        return out
+
+    z1, z2 = interp(zb), interp(za)
     return states[at], z1, z2
 
 
@@ -102,14 +115,10 @@ def reconstruct(c, s: np.ndarray, tau: np.ndarray, segs: np.ndarray, tau_edges: 
     return out
 
 
-def initial_slow_state(c, x0: np.ndarray) -> np.ndarray:
-    """Slow state of a tilt state at drive phase 0: ``a_c = alpha, a_s = alpha' / nu``."""
-    return np.array([x0[0], x0[1] / c.nu, x0[2], x0[3] / c.nu, x0[4], x0[5]])
-
-
 def _run_slow(config, flow, tau_edges, segs, tau, x0, progress):
     c = config.coeffs
-    x = initial_slow_state(c, x0)
+    om0 = segs[0][1:4]
+    x = np.concatenate([flow.initial(x0[:4], om0), x0[4:]])
     out = np.empty((len(tau), 6))
     out[0] = x
     max_step = SLOW_MAX_STEP_PERIODS * flow.period

@@ -63,7 +63,19 @@ class SlowFlow:
     l0: np.ndarray   # 4 x 4
     l3: np.ndarray   # 4 x 4, per unit om3
     k: np.ndarray    # 4 x 3, per unit om
-    nl: np.ndarray   # (h, c3, c_z, nu, iota*kz + iota*c_zphi*Phi^2/2, iota*c_z)
+    nl: np.ndarray   # (h, c3, c_z, nu, iota (kz + c_zphi Phi^2 / 2), iota c_z, kp, j, Phi)
+    d: np.ndarray    # 4 x 4: tilt state -> demodulated amplitudes of the window ending there
+    y_star: np.ndarray  # 4 x 3: tilt state at drive phase 0 of the periodic response, per om
+
+    def initial(self, y0: np.ndarray, om0: np.ndarray) -> np.ndarray:
+        """
+        Slow tilt state for tilt state ``y0`` (alpha, alpha', beta, beta') at drive phase 0.
+
+        ``s0 = s*(om0) + D (y0 - y*(om0))``: exact for the linear dynamics, so that the slow
+        flow matches the demodulated full model from the first complete window on.
+        """
+        s_star = -np.linalg.solve(self.l0, self.k @ om0)
+        return s_star + self.d @ (np.asarray(y0) - self.y_star @ om0)
 
     @property
     def period(self) -> float:
@@ -103,7 +115,10 @@ def _matrices_first_order(c: Coeffs):
     l0 = np.column_stack([_z_rhs_linear(c, e, zero) for e in basis])
     l3 = np.column_stack([_z_rhs_linear(c, e, np.array([0, 0, 1.0])) for e in basis]) - l0
     k = np.column_stack([_z_rhs_linear(c, np.zeros(4), om) for om in np.eye(3)])
-    return l0, l3, k
+    # Leading order: alpha = a_c cos(theta) + a_s sin(theta) read at theta = 0.
+    d = np.diag([1.0, 1.0 / c.nu, 1.0, 1.0 / c.nu])
+    y_star = np.linalg.solve(d, -np.linalg.solve(l0, k))
+    return l0, l3, k, d, y_star
 
 
 def _monodromy(c: Coeffs, seg: np.ndarray):
@@ -158,6 +173,13 @@ def _matrices_floquet(config: Config):
         za, zb = (z2p - z2m) / (2 * r / w_t), (z1p - z1m) / (2 * r / w_t)
         dz[:, axis] = (za.real, za.imag, zb.real, zb.imag)
     k = -l0 @ dz
+    dy = np.empty((4, 3))
+    for axis in range(3):
+        rate = np.zeros(3)
+        rate[axis] = r
+        plus = electronics.periodic_orbit('full', c, electronics.rest_segment(config, rate))
+        minus = electronics.periodic_orbit('full', c, electronics.rest_segment(config, -rate))
+        dy[:, axis] = (plus[0, :4] - minus[0, :4]) / (2 * r / w_t)
     # Normal-rate coupling: Floquet at +/- a small om3 (the forcing above is at om3 = 0).
     h3 = r / w_t
     l3 = np.zeros((4, 4))
@@ -167,7 +189,7 @@ def _matrices_floquet(config: Config):
         l3 += sign * (_demod_map(c, ph) @ (np.real(logm(ph[-1])) / period)
                       @ np.linalg.inv(_demod_map(c, ph)))
     l3 /= 2 * h3
-    return l0, l3, k
+    return l0, l3, k, d, dy
 
 
 def steady_gains(flow: SlowFlow, w_t: float) -> tuple[complex, complex]:
@@ -183,19 +205,24 @@ def slow_flow(config: Config, order: str = 'floquet') -> SlowFlow:
         raise ValueError(f'unknown slow-flow order {order!r} (one of {", ".join(ORDERS)})')
     c = config.coeffs
     if order == 'first':
-        l0, l3, k = _matrices_first_order(c)
+        l0, l3, k, d, y_star = _matrices_first_order(c)
     else:
-        l0, l3, k = _matrices_floquet(config)
-    kz, _, c3, _, c_z, c_zphi, _ = cubic.potential_coeffs(c)
+        l0, l3, k, d, y_star = _matrices_floquet(config)
+    kz, kp, c3, _, c_z, c_zphi, _ = cubic.potential_coeffs(c)
     wb2 = c.iota * (kz + c_zphi * c.phi_amp**2 / 2)
-    nl = np.array([c.j - 1.0, c3, c_z, c.nu, wb2, c.iota * c_z])
-    return SlowFlow(order=order, c=c, l0=l0, l3=l3, k=k, nl=nl)
+    nl = np.array([c.j - 1.0, c3, c_z, c.nu, wb2, c.iota * c_z, kp, c.j, c.phi_amp])
+    return SlowFlow(order=order, c=c, l0=l0, l3=l3, k=k, nl=nl, d=d, y_star=y_star)
 
 
 @jit
-def _perturbation(s, om, l3, k, nl, zeta2, out):
+def _perturbation(s, om, om_dot, l3, k, nl, zeta2, out):
     """``s' - L0 s``: normal-rate coupling, forcing, centrifugal shifts, first-order cubic."""
-    h, c3, c_z, nu = nl[0], nl[1], nl[2], nl[3]
+    h, c3, c_z, nu, kp, j, phi_amp = nl[0], nl[1], nl[2], nl[3], nl[6], nl[7], nl[8]
+    # Quasi-static tilts from angular acceleration and rate products; the drive's quadratic
+    # coupling (kp phi beta + j phi'' beta, kp phi alpha) turns them into drive-frequency
+    # forcing of the other tilt: the normal rate's cross-axis error.
+    alpha_qs = -(om_dot[0] + h * om[1] * om[2])
+    beta_qs = -(om_dot[1] - h * om[0] * om[2])
     for m in range(4):
         acc = 0.0
         for n in range(4):
@@ -208,9 +235,11 @@ def _perturbation(s, om, l3, k, nl, zeta2, out):
     aa = (a * a.conjugate()).real
     bb = (b * b.conjugate()).real
     e_a = (3.0 * c3 * aa * a + h * nu * nu * (b * b * a.conjugate() - 2.0 * bb * a)
-           + c_z * zeta2 * a - h * (om[1] ** 2 - om[2] ** 2) * a)
+           + c_z * zeta2 * a - h * (om[1] ** 2 - om[2] ** 2) * a
+           - 0.5j * (kp - j * nu * nu) * phi_amp * beta_qs)
     e_b = (3.0 * c3 * bb * b + h * nu * nu * (a * a * b.conjugate() - 2.0 * aa * b)
-           + c_z * zeta2 * b - h * (om[0] ** 2 - om[2] ** 2) * b)
+           + c_z * zeta2 * b - h * (om[0] ** 2 - om[2] ** 2) * b
+           - 0.5j * kp * phi_amp * alpha_qs)
     da = 1j / (2.0 * nu) * e_a
     db = 1j / (2.0 * nu) * e_b
     out[0] += 2.0 * da.real
@@ -307,6 +336,7 @@ def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step):
     _expm4(l0 * h, e_full)
     k1, k2, k3, k4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     s, es, eh, y, om = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(3)
+    om_dot = seg[4:7]
     for i in range(n_steps):
         t = tau0 + i * h
         s[:] = x[:4]
@@ -318,22 +348,22 @@ def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step):
         zq = -(seg[7] + seg[8] * (t - seg[0])) / wb2
         zeta2 = zq * zq + 0.5 * ((zeta - zq) ** 2 + zeta_d**2 / wb2)
         # Lawson RK4: s1 = E s + h/6 (E k1 + 2 E_h (k2 + k3) + k4).
-        _perturbation(s, om, l3, k, nl, zeta2, k1)
+        _perturbation(s, om, om_dot, l3, k, nl, zeta2, k1)
         for m in range(4):
             y[m] = s[m] + 0.5 * h * k1[m]
         _matvec(e_half, y, eh)
         _rates(seg, t + 0.5 * h, om)
-        _perturbation(eh, om, l3, k, nl, zeta2, k2)
+        _perturbation(eh, om, om_dot, l3, k, nl, zeta2, k2)
         _matvec(e_half, s, eh)
         for m in range(4):
             y[m] = eh[m] + 0.5 * h * k2[m]
-        _perturbation(y, om, l3, k, nl, zeta2, k3)
+        _perturbation(y, om, om_dot, l3, k, nl, zeta2, k3)
         _matvec(e_half, k3, y)
         _matvec(e_full, s, es)
         for m in range(4):
             y[m] = es[m] + h * y[m]
         _rates(seg, t + h, om)
-        _perturbation(y, om, l3, k, nl, zeta2, k4)
+        _perturbation(y, om, om_dot, l3, k, nl, zeta2, k4)
         _matvec(e_full, k1, y)
         for m in range(4):
             k2[m] += k3[m]

@@ -1,0 +1,186 @@
+"""
+Device parameters: the shipped configuration, its derived numbers, and validation.
+
+Every invalid value must be rejected with a :class:`ConfigError` whose message starts with the
+dotted key (``device.mass: ...``), so that a user can find the line to fix.
+"""
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from gyro_sim import info
+from gyro_sim.errors import ConfigError
+from gyro_sim.model import params
+
+
+@pytest.fixture(scope='module')
+def default_mapping() -> dict:
+    """Return the YAML mapping of config/default.yaml (copy it before modifying)."""
+    return yaml.safe_load((params.config_dir() / 'default.yaml').read_text())
+
+
+def _modified(mapping: dict, section: str, key: str, value) -> dict:
+    data = copy.deepcopy(mapping)
+    data[section][key] = value
+    return data
+
+
+def test_default_config_loads_by_name_and_by_path():
+    by_name = params.load_config()
+    assert by_name == params.load_config('default')
+    path = params.config_dir() / 'default.yaml'
+    assert by_name.source == str(path)
+    assert params.load_config(path).device == by_name.device
+    assert by_name.drive.frequency_hz is None  # tuned
+    assert 0 < by_name.drive.amplitude <= params.MAX_DRIVE_AMPLITUDE
+
+
+def test_config_dir_is_the_one_search_shared_with_info():
+    assert (params.config_dir() / 'default.yaml').is_file()
+    assert info.find_config_dir is params.find_config_dir
+    assert info.config_dir_candidates is params.config_dir_candidates
+    assert params.config_dir({}) == params.find_config_dir({})
+
+
+def test_to_dict_round_trips(default_mapping):
+    config = params.config_from_dict(default_mapping)
+    again = params.config_from_dict(config.to_dict())
+    assert again.device == config.device
+    assert again.drive == config.drive
+
+
+def test_derived_coefficients_are_consistent():
+    config = params.load_config()
+    c = config.coeffs
+    # Tilt units: the linear tilt stiffness (torsion plus springs) is 1 by construction.
+    assert c.kt + 2 * c.ks * c.delta * (1 + c.l0) == pytest.approx(1.0, rel=1e-14)
+    assert (config.w_b / config.w_t) ** 2 == pytest.approx(4 * c.ks * c.delta * c.iota,
+                                                           rel=1e-14)
+    # Thin disk (inertias null in default.yaml).
+    assert c.j == pytest.approx(2.0, rel=1e-14)
+    assert c.iota == pytest.approx(0.25, rel=1e-14)
+    assert c.lu == pytest.approx(c.l0 * (1 - c.delta), rel=1e-14)
+    assert c.mu_t == pytest.approx(1 / config.device.q_tilt)
+    assert c.mu_z == pytest.approx(config.w_b / config.w_t / config.device.q_bounce)
+    assert c.nu == 1.0  # tuned
+    d = config.device
+    assert d.inertia_inplane == pytest.approx(d.mass * d.radius**2 / 4)
+    assert d.inertia_axial == pytest.approx(d.mass * d.radius**2 / 2)
+
+
+def test_explicit_drive_frequency_sets_nu():
+    config = params.load_config()
+    detuned = config.with_drive(frequency_hz=1.01 * config.w_t / (2 * math.pi))
+    assert detuned.coeffs.nu == pytest.approx(1.01, rel=1e-14)
+    assert detuned.w_d == pytest.approx(1.01 * config.w_t, rel=1e-14)
+    with pytest.raises(ConfigError, match=r'^drive\.amplitude'):
+        config.with_drive(amplitude=2 * params.MAX_DRIVE_AMPLITUDE)
+
+
+def test_scaling_round_trips():
+    config = params.load_config()
+    s = config.scaling
+    x = np.array([0.01, 3.0e3, -0.02, -1.0e3, 1.0e-7, 2.0e-3])
+    np.testing.assert_allclose(s.state_to_si(s.state_from_si(x)), x, rtol=1e-15)
+    assert s.tau(2.0) == pytest.approx(2.0 * config.w_t)
+    np.testing.assert_allclose(s.rate([config.w_t, 0, 0]), [1, 0, 0])
+    np.testing.assert_allclose(s.force([0, 0, config.device.radius * config.w_t**2]), [0, 0, 1])
+
+
+@pytest.mark.parametrize(
+    ('section', 'key', 'value'),
+    [
+        ('device', 'mass', -3.0e-10),
+        ('device', 'mass', 0.0),
+        ('device', 'prestretch', 0.0),
+        ('device', 'prestretch', -0.1),
+        ('device', 'prestretch', 1.0),
+        ('device', 'prestretch', 1.5),
+        ('device', 'q_tilt', 0.0),
+        ('device', 'q_tilt', -1000.0),
+        ('device', 'q_bounce', 0),
+        ('device', 'radius', -1.0e-4),
+        ('device', 'spring_stiffness', 0.0),
+        ('device', 'torsion_stiffness', -1.0e-9),
+        ('device', 'mass', '3.3e-10'),  # a string, not a number
+        ('device', 'q_tilt', True),  # YAML's yes/true is no number either
+        ('device', 'mass', float('nan')),
+        ('device', 'inertia_inplane', -1.0e-18),
+        ('drive', 'amplitude', params.MAX_DRIVE_AMPLITUDE * 1.01),
+        ('drive', 'amplitude', -0.01),
+        ('drive', 'amplitude', 'large'),
+        ('drive', 'frequency_hz', -5.0),
+    ],
+)
+def test_an_invalid_value_is_rejected_naming_its_key(default_mapping, section, key, value):
+    data = _modified(default_mapping, section, key, value)
+    with pytest.raises(ConfigError, match=rf'^{section}\.{key}:'):
+        params.config_from_dict(data)
+
+
+def test_inertia_axial_above_twice_inplane_is_rejected(default_mapping):
+    dev = default_mapping['device']
+    inplane = dev['mass'] * dev['radius'] ** 2 / 4
+    data = copy.deepcopy(default_mapping)
+    data['device']['inertia_inplane'] = inplane
+    data['device']['inertia_axial'] = 2 * inplane * 1.001
+    with pytest.raises(ConfigError, match=r'^device\.inertia_axial:'):
+        params.config_from_dict(data)
+    data['device']['inertia_axial'] = 2 * inplane  # a flat disk, the limit itself, is allowed
+    assert params.config_from_dict(data).coeffs.j == pytest.approx(2.0)
+
+
+@pytest.mark.parametrize('factor', [1.0, 2.0])
+def test_gap_not_small_against_radius_is_rejected(default_mapping, factor):
+    radius = default_mapping['device']['radius']
+    data = _modified(default_mapping, 'device', 'gap', radius * factor)
+    with pytest.raises(ConfigError, match=r'^device\.gap:'):
+        params.config_from_dict(data)
+
+
+def test_an_unknown_key_is_rejected(default_mapping):
+    data = _modified(default_mapping, 'device', 'colour', 'grey')
+    with pytest.raises(ConfigError, match=r'^device\.colour: unknown key'):
+        params.config_from_dict(data)
+    data = _modified(default_mapping, 'drive', 'phase', 0.0)
+    with pytest.raises(ConfigError, match=r'^drive\.phase: unknown key'):
+        params.config_from_dict(data)
+
+
+@pytest.mark.parametrize('section', ['device', 'drive'])
+def test_a_missing_section_is_rejected(default_mapping, section):
+    data = copy.deepcopy(default_mapping)
+    del data[section]
+    with pytest.raises(ConfigError, match=rf'^{section}: missing'):
+        params.config_from_dict(data)
+    data[section] = [1, 2]
+    with pytest.raises(ConfigError, match=rf'^{section}: missing or not a mapping'):
+        params.config_from_dict(data)
+
+
+def test_a_missing_key_is_rejected(default_mapping):
+    data = copy.deepcopy(default_mapping)
+    del data['device']['radius']
+    with pytest.raises(ConfigError, match=r'^device\.radius: missing'):
+        params.config_from_dict(data)
+
+
+def test_not_a_mapping_is_rejected():
+    with pytest.raises(ConfigError, match='expected a mapping'):
+        params.config_from_dict([1, 2, 3], source='list.yaml')
+
+
+def test_unreadable_or_malformed_files_are_config_errors(tmp_path):
+    missing = tmp_path / 'absent.yaml'
+    with pytest.raises(ConfigError, match='cannot read configuration'):
+        params.load_config(missing)
+    with pytest.raises(ConfigError, match='cannot read configuration'):
+        params.load_config('no_such_shipped_config')
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('device: [unclosed\n')
+    with pytest.raises(ConfigError, match='not valid YAML'):
+        params.load_config(broken)

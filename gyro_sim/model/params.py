@@ -301,9 +301,13 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
                   frequency_hz=_number(drv, 'frequency_hz', 'drive', allow_none=True))
     _check_drive(drive)
     config = Config(device=device, drive=drive, source=source)
-    if device.torsion_cubic < 0 and config.coeffs.kt3 < -1.0:
-        raise ConfigError('device.torsion_cubic: softening so strong that the tilt stiffness '
-                          'vanishes at tilts below 1 rad')
+    from gyro_sim.model import cubic  # local: cubic imports this module
+    c3 = cubic.tilt_cubic_stiffness(config.coeffs)
+    contact = device.gap / device.radius
+    if 1.0 + 3.0 * c3 * contact**2 < 0.5:
+        raise ConfigError(
+            'device.torsion_cubic: softening so strong that the tilt stiffness '
+            f'1 + 3 c3 tilt^2 (c3 = {c3:.3g}) falls below half before the rotor touches down')
     return config
 
 

@@ -25,6 +25,10 @@ ERROR_EXIT_STATUS = 2
 # name: (module implementing add_arguments() and run(), one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'info': ('gyro_sim.info', 'show the installation and the ROS network settings in effect'),
+    'simulate': ('gyro_sim.scenario.simulate_cmd',
+                 'run a scenario offline with the full, cubic or slow model; write a CSV'),
+    'calibrate': ('gyro_sim.calibrate_cmd',
+                  'print the derived numbers, calibrated gains and scale-factor nonlinearity'),
 }
 
 

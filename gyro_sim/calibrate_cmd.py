@@ -1,0 +1,103 @@
+"""
+``gyro-sim calibrate``: the factory calibration of a configuration, and how far it holds.
+
+It prints the derived numbers of the configuration, the calibrated complex gain per axis (the
+full model's small-rate steady response, what the rate estimates divide by) beside the
+leading-order closed form and the Floquet-matched slow flow, and the scale-factor
+nonlinearity table of the full model (reading / true rate at large rates, with the tilt as a
+fraction of the contact tilt ``gap / R``).
+"""
+
+import argparse
+import cmath
+import math
+
+from gyro_sim.model import electronics, slow
+from gyro_sim.model.params import Config, load_config
+
+#: Axis labels: axis 1 senses the rate about E1 through beta, axis 2 about E2 through alpha.
+AXES = ('1: Om1 -> beta', '2: Om2 -> alpha')
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the options of ``gyro-sim calibrate``.
+
+    :param parser: the subcommand's parser
+    """
+    parser.add_argument('--config', default='default', metavar='CFG',
+                        help='device configuration: a YAML file or the name of a shipped one '
+                             '(default: %(default)s)')
+
+
+def _gain_cells(gain: complex, reference: complex | None) -> str:
+    cells = f'  {abs(gain):>12.6g}{math.degrees(cmath.phase(gain)):>10.3f}'
+    if reference is not None:
+        cells += f'{abs(gain - reference) / abs(reference):>11.2e}'
+    return cells
+
+
+def gain_lines(config: Config) -> list[str]:
+    """
+    Tabulate the calibrated gains per axis beside the two slow-flow predictions.
+
+    :param config: the configuration
+    :returns: the lines: two of title, two header lines and one row per axis
+    """
+    full = electronics.calibrate(config)
+    first = slow.steady_gains(slow.slow_flow(config, 'first'), config.w_t)
+    floquet = slow.steady_gains(slow.slow_flow(config, 'floquet'), config.w_t)
+    lines = [
+        'calibrated gains: |G| in rad per rad/s, phase in deg against cos(wd t) (the drive',
+        'velocity); rel. diff = |G - G_full| / |G_full|',
+        f'{"":<16}  {"full model (factory)":^22}  {"leading-order closed form":^33}'
+        f'  {"Floquet slow flow":^33}'.rstrip(),
+        f'{"axis":<16}' + f'  {"|G|":>12}{"phase":>10}'
+        + f'  {"|G|":>12}{"phase":>10}{"rel. diff":>11}' * 2,
+    ]
+    for k, axis in enumerate(AXES):
+        g = (full.g1, full.g2)[k]
+        lines.append(f'{axis:<16}{_gain_cells(g, None)}{_gain_cells(first[k], g)}'
+                     f'{_gain_cells(floquet[k], g)}')
+    return lines
+
+
+def nonlinearity_lines(config: Config) -> list[str]:
+    """
+    Tabulate the full model's scale-factor nonlinearity, marking the rows that reach contact.
+
+    :param config: the configuration
+    :returns: the lines: a title, a header and one row per rate
+    """
+    lines = [
+        'scale-factor nonlinearity (full model, steady state; tilt/contact = max tilt / (gap/R),',
+        'CONTACT when >= 1):',
+        f'{"rate (rad/s)":>12}{"reading_1/rate":>16}{"reading_2/rate":>16}'
+        f'{"tilt/contact":>14}',
+    ]
+    for rate, reading_1, reading_2, tilt in electronics.nonlinearity_table(config):
+        mark = '  CONTACT' if tilt >= 1.0 else ''
+        lines.append(f'{rate:>12g}{reading_1:>16.6f}{reading_2:>16.6f}{tilt:>14.4f}{mark}')
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Print the derived numbers, the gains and the nonlinearity table of the configuration.
+
+    :param args: the parsed command line
+    :returns: 0
+    """
+    config = load_config(args.config)
+    print(f'config: {config.source}')
+    summary = config.summary()
+    width = max(len(name) for name in summary)
+    for name, value in summary.items():
+        print(f'  {name:<{width}}  {value:.6g}')
+    print()
+    for line in gain_lines(config):
+        print(line)
+    print()
+    for line in nonlinearity_lines(config):
+        print(line)
+    return 0

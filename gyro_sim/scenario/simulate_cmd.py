@@ -1,0 +1,200 @@
+"""
+``gyro-sim simulate``: run a scenario offline with one of the three models, write the samples.
+
+The CSV has a header line and one row per sample, these columns in this order (SI, radians):
+``t, alpha, beta, z, in_phase_1, quadrature_1, in_phase_2, quadrature_2, rate_1, rate_2,
+true_rate_1, true_rate_2, true_rate_3``. Index 1 is the rate about E1 (read from beta), 2 the
+rate about E2 (read from alpha); the in-phase and quadrature components are projections on the
+factory-calibrated gains and the rates are the estimates from them (see
+:mod:`gyro_sim.model.electronics`). For the slow model the tilts are the fast signals
+reconstructed from the slow state. For full and cubic the demodulator averages over whole drive
+periods, so the six amplitude and rate columns read ``nan`` until one drive period has
+elapsed; with the drive off (amplitude 0) they read ``nan`` throughout.
+
+The summary on stdout ends with the timing: the wall time of the run proper and its real-time
+factor, simulated time over wall time (above 1 is faster than real time), then the setup time
+(loading, the factory calibration, compiling the model on first use in a process).
+"""
+
+import argparse
+import math
+from pathlib import Path
+import time
+
+import numpy as np
+
+from gyro_sim.errors import GyroSimError
+from gyro_sim.model import electronics, simulate, slow
+from gyro_sim.model.params import Config, load_config
+from gyro_sim.progress import Progress
+from gyro_sim.scenario.scenario import load_scenario
+
+COLUMNS = (
+    't', 'alpha', 'beta', 'z', 'in_phase_1', 'quadrature_1', 'in_phase_2', 'quadrature_2',
+    'rate_1', 'rate_2', 'true_rate_1', 'true_rate_2', 'true_rate_3',
+)
+MODEL_NAMES = {
+    'slow': 'slow (Floquet-matched slow flow)',
+    'cubic': 'cubic (third-order expansion)',
+    'full': 'full (exact nonlinear equations)',
+}
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the arguments of ``gyro-sim simulate``.
+
+    :param parser: the subcommand's parser
+    """
+    parser.add_argument('scenario', metavar='SCENARIO',
+                        help='scenario YAML file, or builtin:default')
+    parser.add_argument('--config', default='default', metavar='CFG',
+                        help='device configuration: a YAML file or the name of a shipped one '
+                             '(default: %(default)s)')
+    parser.add_argument('--model', choices=simulate.MODELS, default='slow',
+                        help='fidelity level (default: %(default)s)')
+    parser.add_argument('--out', type=Path, metavar='FILE',
+                        help='write the samples to FILE (.csv; the amplitude and rate columns '
+                             'read nan during the first drive period for full and cubic)')
+
+
+def _check_out(path: Path | None) -> None:
+    if path is None:
+        return
+    if path.suffix == '.mcap':
+        raise GyroSimError('MCAP output comes with the recording issue (#5); use .csv')
+    if path.suffix != '.csv':
+        raise GyroSimError(f'--out {path}: unknown output format {path.suffix or "(none)"!r}; '
+                           'use .csv')
+    if not path.parent.is_dir():
+        raise GyroSimError(f'--out {path}: directory {path.parent} does not exist')
+
+
+def output_table(result: simulate.Run, gains: electronics.Gains | None) -> np.ndarray:
+    """
+    Arrange a run as the rows of the CSV (the columns of :data:`COLUMNS`).
+
+    :param result: the samples of the run
+    :param gains: the factory calibration the rates are estimated with; None when the drive is
+        off (no Coriolis response, nothing to calibrate): the six amplitude and rate columns
+        are then NaN
+    :returns: an array of shape (samples, 13)
+    """
+    if gains is None:
+        sensed = np.full((len(result.t), 6), np.nan)
+    else:
+        in_phase, quadrature = gains.project(result.z1, result.z2)
+        sensed = np.column_stack([in_phase[:, 0], quadrature[:, 0], in_phase[:, 1],
+                                  quadrature[:, 1], gains.rates(in_phase)])
+    s = result.state
+    return np.column_stack([result.t, s[:, 0], s[:, 2], s[:, 4], sensed, result.true_rate])
+
+
+def write_csv(path: Path, table: np.ndarray) -> None:
+    """
+    Write the rows with a header line of column names; NaN is written ``nan``.
+
+    :param path: the file to write
+    :param table: rows as from :func:`output_table`
+    :raises GyroSimError: when the file cannot be written
+    """
+    try:
+        np.savetxt(path, table, fmt='%.9g', delimiter=',', header=','.join(COLUMNS),
+                   comments='')
+    except OSError as error:
+        raise GyroSimError(f'--out {path}: cannot write ({error.strerror or error})') from None
+
+
+def _row(name: str, values) -> str:
+    return f'  {name:<24}' + ''.join(f'{v:>14.6g}' for v in values)
+
+
+def summary_lines(config: Config, table: np.ndarray, model: str) -> list[str]:
+    """
+    Describe the end of a run: rates against truth, quadrature, tilt and contact, validity.
+
+    :param config: the configuration simulated (with the scenario's drive)
+    :param table: the rows of the run, as from :func:`output_table`
+    :param model: the model that ran
+    :returns: the lines, without newlines
+    """
+    col = {name: table[:, k] for k, name in enumerate(COLUMNS)}
+    last = table[-1]
+    rate = last[[COLUMNS.index('rate_1'), COLUMNS.index('rate_2')]]
+    true = last[[COLUMNS.index('true_rate_1'), COLUMNS.index('true_rate_2')]]
+    quad = last[[COLUMNS.index('quadrature_1'), COLUMNS.index('quadrature_2')]]
+    gap, radius = config.device.gap, config.device.radius
+    tilt = np.hypot(col['alpha'], col['beta'])
+    rim = np.abs(col['z']) + radius * tilt
+    lines = [
+        f'at t = {last[0]:.6g} s (rates in rad/s, about E1 and E2):',
+        f'  {"":<24}{"axis 1":>14}{"axis 2":>14}',
+        _row('rate estimate', rate),
+        _row('true rate', true),
+        _row('error (estimate - true)', rate - true),
+        _row('quadrature (rad)', quad),
+        f'  true rate about E3 (not sensed): {last[COLUMNS.index("true_rate_3")]:.6g}',
+        f'max |tilt| (sqrt(alpha^2 + beta^2)): {tilt.max():.6g} rad, '
+        f'{tilt.max() / (gap / radius):.3g} of contact (gap/R = {gap / radius:.6g} rad)',
+        f'max |z|: {np.abs(col["z"]).max():.6g} m, {np.abs(col["z"]).max() / gap:.3g} of the '
+        f'gap {gap:.6g} m',
+    ]
+    if rim.max() >= gap:
+        first = int(np.argmax(rim >= gap))
+        lines.append(f'CONTACT: the rim reaches the substrate at t = {col["t"][first]:.6g} s '
+                     f'(|z| + R |tilt| up to {rim.max():.6g} m >= gap {gap:.6g} m); the model '
+                     'ignores the contact')
+    if config.drive.amplitude == 0:
+        lines.append('note: the drive is off, so no rate is sensed: the amplitude and rate '
+                     'columns are nan')
+    if model == 'slow':
+        true_rates = table[:, COLUMNS.index('true_rate_1'):]
+        for reason in slow.validity(config, true_rates, float(tilt.max())):
+            lines.append(f'note: the slow model may be inaccurate here: {reason}')
+    return lines
+
+
+def _drive_text(config: Config) -> str:
+    tuning = 'tuned to w_t' if config.drive.frequency_hz is None else 'fixed'
+    return (f'{config.drive.amplitude:g} rad at {config.w_d / (2 * math.pi):.6g} Hz '
+            f'({tuning})')
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Simulate the scenario, write the CSV if asked, print the summary.
+
+    :param args: the parsed command line
+    :returns: 0
+    """
+    start = time.perf_counter()
+    scenario = load_scenario(args.scenario)
+    config = scenario.apply_drive(load_config(args.config))
+    _check_out(args.out)
+    # With the drive off nothing senses a rate, and the gains would be zero.
+    gains = electronics.calibrate(config) if config.drive.amplitude > 0 else None
+    if args.model == 'slow':
+        # Built (and cached, under the arguments simulate.run passes) here, so that the
+        # timing of the run is its own.
+        slow.slow_flow(config, 'floquet')
+    ready = time.perf_counter()
+    with Progress('simulate') as progress:
+        result = simulate.run(config, scenario.inputs, scenario.duration, scenario.sample_rate,
+                              model=args.model, initial=scenario.initial, progress=progress)
+    wall = time.perf_counter() - ready
+    table = output_table(result, gains)
+    if args.out is not None:
+        write_csv(args.out, table)
+
+    print(f'model: {MODEL_NAMES[args.model]}')
+    print(f'config: {config.source}')
+    print(f'drive: {_drive_text(config)}')
+    print(f'scenario: {scenario.source}')
+    print(f'duration: {scenario.duration:g} s, {len(table)} rows at {scenario.sample_rate:g} Hz'
+          + (f' -> {args.out}' if args.out is not None else ''))
+    for line in summary_lines(config, table, args.model):
+        print(line)
+    factor = f'{scenario.duration / wall:.3g}' if wall > 0 else 'inf'
+    print(f'time: {wall:.3g} s wall for {scenario.duration:g} s simulated (real-time factor '
+          f'{factor}); setup {ready - start:.3g} s (calibration, compilation)')
+    return 0

@@ -1,0 +1,214 @@
+"""``gyro-sim simulate`` and ``gyro-sim calibrate`` end to end, and the progress report."""
+
+import io
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gyro_sim import calibrate_cmd, cli
+from gyro_sim.model import electronics
+from gyro_sim.model.params import load_config
+from gyro_sim.progress import Progress
+
+HEADER = ('t,alpha,beta,z,in_phase_1,quadrature_1,in_phase_2,quadrature_2,rate_1,rate_2,'
+          'true_rate_1,true_rate_2,true_rate_3')
+COL = {name: k for k, name in enumerate(HEADER.split(','))}
+AMPLITUDES = ['in_phase_1', 'quadrature_1', 'in_phase_2', 'quadrature_2', 'rate_1', 'rate_2']
+RATE = 5.0  # rad/s about E1
+
+
+def _scenario(tmp_path, duration: float, sample_rate: float, extra: str = '') -> str:
+    path = tmp_path / 'scenario.yaml'
+    path.write_text(f'duration: {duration}\nsample_rate: {sample_rate}\ninputs:\n'
+                    f'  angular_velocity: [{{t: 0.0, value: [{RATE}, 0.0, 0.0]}}]\n{extra}')
+    return str(path)
+
+
+def _simulate(tmp_path, scenario: str, model: str) -> tuple[np.ndarray, str]:
+    out = tmp_path / 'run.csv'
+    assert cli.main(['simulate', scenario, '--model', model, '--out', str(out)]) == 0
+    text = out.read_text()
+    assert text.splitlines()[0] == HEADER
+    return np.loadtxt(out, delimiter=',', skiprows=1), text
+
+
+def _summary_row(out: str, name: str) -> np.ndarray:
+    line = next(line for line in out.splitlines() if line.strip().startswith(name))
+    return np.array([float(v) for v in line.split()[-2:]])
+
+
+def test_slow_run_writes_every_column_and_settles_on_the_true_rate(tmp_path, capsys):
+    # 0.1 s is over six tilt time constants 2 Q / w_t at the default device
+    rows, _ = _simulate(tmp_path, _scenario(tmp_path, 0.1, 2000), 'slow')
+    assert rows.shape == (201, 13)
+    np.testing.assert_allclose(rows[:, COL['t']], np.arange(201) / 2000)
+    np.testing.assert_array_equal(rows[:, COL['true_rate_1']:], [[RATE, 0.0, 0.0]] * 201)
+    assert np.isfinite(rows).all()
+    settled = rows[rows[:, COL['t']] >= 0.09]
+    np.testing.assert_allclose(settled[:, COL['rate_1']], RATE, rtol=1e-2)
+    assert np.abs(settled[:, COL['rate_2']]).max() < 1e-2 * RATE
+    # the tilt that senses a rate about E1 is beta: it oscillates, alpha barely does
+    assert np.abs(settled[:, COL['beta']]).max() > 100 * np.abs(settled[:, COL['alpha']]).max()
+    out = capsys.readouterr().out
+    assert 'model: slow' in out
+    np.testing.assert_allclose(_summary_row(out, 'rate estimate'),
+                               rows[-1, [COL['rate_1'], COL['rate_2']]], rtol=1e-5)
+    np.testing.assert_allclose(_summary_row(out, 'true rate'), [RATE, 0.0])
+    assert 'CONTACT' not in out
+
+
+def test_full_run_reads_nan_for_one_drive_period_then_the_rate(tmp_path, capsys):
+    config = load_config('default')
+    # start on the steady response, so that 0.02 s of the full model suffice
+    z = electronics.calibrate(config).g1 * RATE
+    initial = f'initial: {{beta: {z.real:.9e}, beta_rate: {z.imag * config.w_d:.9e}}}\n'
+    rows, text = _simulate(tmp_path, _scenario(tmp_path, 0.02, 20000, initial), 'full')
+    assert rows.shape == (401, 13)
+    period = 2 * np.pi / config.w_d
+    early = rows[:, COL['t']] < period * (1 - 1e-9)
+    assert early.any() and not early.all()
+    assert np.isnan(rows[early][:, [COL[c] for c in AMPLITUDES]]).all()
+    assert text.splitlines()[1].split(',')[COL['rate_1']] == 'nan'
+    later = rows[~early]
+    assert np.isfinite(later).all()
+    np.testing.assert_allclose(later[:, COL['rate_1']], RATE, rtol=1e-2)
+    assert rows[0, COL['beta']] == pytest.approx(z.real)
+    assert 'model: full' in capsys.readouterr().out
+
+
+def test_a_tilt_beyond_the_gap_is_reported_as_contact(tmp_path, capsys):
+    config = load_config('default')
+    tilt = 1.5 * config.device.gap / config.device.radius
+    scenario = _scenario(tmp_path, 0.01, 1000, f'initial: {{beta: {tilt:.6e}}}\n')
+    assert cli.main(['simulate', scenario]) == 0
+    contact = [line for line in capsys.readouterr().out.splitlines() if 'CONTACT' in line]
+    assert len(contact) == 1 and contact[0].startswith('CONTACT: ')
+
+
+def test_with_the_drive_off_no_rate_is_sensed(tmp_path, capsys):
+    scenario = _scenario(tmp_path, 0.01, 1000, 'drive: {amplitude: 0.0}\n'
+                                               'initial: {alpha: 1.0e-3}\n')
+    rows, _ = _simulate(tmp_path, scenario, 'slow')
+    assert np.isnan(rows[:, [COL[c] for c in AMPLITUDES]]).all()
+    assert np.isfinite(rows[:, COL['alpha']]).all() and rows[0, COL['alpha']] != 0
+    assert 'the drive is off' in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(('content', 'key'), [
+    ('duration: 0.1\nsample_rate: 100\ninputs: {specific_force: []}\n',
+     'inputs.angular_velocity: missing'),
+    ('duration: 0.1\nsample_rate: 100\ninputs:\n  angular_velocity: [{t: 0, value: [1, 2]}]\n',
+     'inputs.angular_velocity[0].value'),
+    ('duration: [0.1\n', 'not valid YAML'),
+])
+def test_a_bad_scenario_exits_2_with_one_line_naming_the_key(tmp_path, capsys, content, key):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(content)
+    assert cli.main(['simulate', str(path), '--out', str(tmp_path / 'run.csv')]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ''
+    assert captured.err.count('\n') == 1
+    assert captured.err.startswith(f'gyro-sim: error: {path}: ')
+    assert key in captured.err
+    assert 'Traceback' not in captured.err
+    assert not (tmp_path / 'run.csv').exists()
+
+
+@pytest.mark.parametrize(('out', 'message'), [
+    ('run.mcap', 'MCAP output comes with the recording issue (#5); use .csv'),
+    ('run.txt', "unknown output format '.txt'"),
+    ('missing/run.csv', 'does not exist'),
+])
+def test_unsupported_outputs_are_refused_before_running(tmp_path, capsys, out, message):
+    scenario = _scenario(tmp_path, 0.01, 1000)
+    assert cli.main(['simulate', scenario, '--out', str(tmp_path / out)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith('gyro-sim: error: ') and message in err and err.count('\n') == 1
+
+
+def test_calibrate_prints_a_gain_line_per_axis_and_five_nonlinearity_rows(capsys):
+    assert cli.main(['calibrate', '--config', 'default']) == 0
+    lines = capsys.readouterr().out.splitlines()
+    gains = electronics.calibrate(load_config('default'))
+    gain_rows = [line for line in lines if re.match(r'[12]: Om[12] -> (alpha|beta)\s', line)]
+    assert len(gain_rows) == 2
+    for row, gain in zip(gain_rows, (gains.g1, gains.g2)):
+        numbers = [float(v) for v in row.split()[4:]]
+        assert len(numbers) == 8  # full |G|, phase; first order and Floquet |G|, phase, diff
+        assert numbers[0] == pytest.approx(abs(gain), rel=1e-5)
+        assert numbers[1] == pytest.approx(np.degrees(np.angle(gain)), abs=1e-3)
+        assert 0 < numbers[4] < 0.1  # the leading order is off by a few percent
+        assert numbers[7] < 1e-3     # the Floquet slow flow is matched to the full model
+    start = next(i for i, line in enumerate(lines) if line.startswith('scale-factor'))
+    table = [line.split() for line in lines[start:] if re.match(r'\s*\d', line)]
+    assert [float(row[0]) for row in table] == [1, 10, 100, 300, 1000]
+    assert float(table[0][1]) == pytest.approx(1.0, abs=1e-4)
+    assert 'tilt natural frequency w_t/2pi (Hz)' in '\n'.join(lines)
+
+
+def test_nonlinearity_rows_at_contact_are_marked(monkeypatch):
+    monkeypatch.setattr(electronics, 'nonlinearity_table',
+                        lambda config: [(1.0, 1.0, 1.0, 0.01), (1000.0, 0.5, 0.5, 1.2)])
+    lines = calibrate_cmd.nonlinearity_lines(load_config('default'))
+    assert not lines[-2].endswith('CONTACT')
+    assert lines[-1].split()[-1] == 'CONTACT'
+
+
+def test_the_command_runs_as_a_program(tmp_path):
+    scenario = _scenario(tmp_path, 0.01, 1000)
+    command = [sys.executable, '-m', 'gyro_sim.cli', 'simulate', scenario, '--out', 'run.csv']
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / 'run.csv').read_text().splitlines()[0] == HEADER
+    assert 'rate estimate' in result.stdout
+    (tmp_path / 'scenario.yaml').write_text('duration: 0.01\n')
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2
+    assert result.stderr.startswith('gyro-sim: error: ') and result.stderr.count('\n') == 1
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 0.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def _feed(progress: Progress, clock: FakeClock, steps: int = 100, dt: float = 0.05) -> None:
+    for i in range(1, steps + 1):
+        clock.now += dt
+        progress(i / steps)
+
+
+def test_progress_in_a_pipe_prints_at_most_ten_lines():
+    clock, stream = FakeClock(), io.StringIO()
+    with Progress('simulate', stream, tty=False, delay=0.0, clock=clock) as progress:
+        _feed(progress, clock)
+    lines = stream.getvalue().splitlines()
+    assert len(lines) == 10
+    assert lines[3] == 'simulate: 40% (2.0 s)'
+    assert lines[-1] == 'simulate: 100% (5.0 s)'
+
+
+def test_progress_stays_quiet_for_short_runs():
+    clock, stream = FakeClock(), io.StringIO()
+    with Progress('simulate', stream, tty=True, delay=10.0, clock=clock) as progress:
+        _feed(progress, clock)
+    assert stream.getvalue() == ''
+
+
+def test_progress_on_a_terminal_redraws_one_line_and_always_ends_it():
+    clock, stream = FakeClock(), io.StringIO()
+    with pytest.raises(RuntimeError), Progress('simulate', stream, tty=True, delay=0.0,
+                                               clock=clock) as progress:
+        clock.now = 1.0
+        progress(0.25)
+        raise RuntimeError('the computation failed')
+    text = stream.getvalue()
+    assert text.startswith('\rsimulate: [') and text.endswith('\n')
+    assert text.count('\n') == 1
+    assert ' 25%' in text and '1.0 s elapsed' in text and 'ETA 3.0 s' in text

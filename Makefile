@@ -90,7 +90,8 @@ test: setup
 	exit $$status
 
 demo: setup
-	$(VENV)/bin/gyro-sim info
+	mkdir -p build
+	$(VENV)/bin/gyro-sim simulate builtin:default --out build/demo.csv
 
 clean:
 	rm -rf build install log .pytest_cache .ruff_cache $(PACKAGE).egg-info

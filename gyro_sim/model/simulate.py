@@ -60,8 +60,7 @@ def run(config: Config, inputs: Inputs, duration: float, sample_rate: float,
     x0 = np.zeros(6) if initial is None else sc.state_from_si(initial)
     tau_edges, segs = _segments(config, inputs, t[-1])
     if model == 'slow':
-        state, z1, z2 = _run_slow(config, slow.slow_flow(config, slow_order), tau_edges, segs,
-                                  sc.tau(t), x0, progress)
+        state, z1, z2 = _run_slow(config, slow_order, tau_edges, segs, sc.tau(t), x0, progress)
     else:
         state, z1, z2 = _run_fast(config, model, tau_edges, segs, sc.tau(t), x0, progress)
     return Run(t=t, state=sc.state_to_si(state), z1=z1, z2=z2,
@@ -115,13 +114,12 @@ def reconstruct(c, s: np.ndarray, tau: np.ndarray, segs: np.ndarray, tau_edges: 
     return out
 
 
-def _run_slow(config, flow, tau_edges, segs, tau, x0, progress):
+def _run_slow(config, order, tau_edges, segs, tau, x0, progress):
     c = config.coeffs
-    om0 = segs[0][1:4]
-    x = np.concatenate([flow.initial(x0[:4], om0), x0[4:]])
+    stepper = slow.SlowStepper(config, order, SLOW_MAX_STEP_PERIODS)
+    x = stepper.initial(x0, segs[0][1:4])
     out = np.empty((len(tau), 6))
     out[0] = x
-    max_step = SLOW_MAX_STEP_PERIODS * flow.period
     report = max(1, len(tau) // 100)
     for i in range(1, len(tau)):
         t0, t1 = tau[i - 1], tau[i]
@@ -129,7 +127,7 @@ def _run_slow(config, flow, tau_edges, segs, tau, x0, progress):
         inner = tau_edges[(tau_edges > t0) & (tau_edges < t1)]
         for a, b in zip(np.concatenate([[t0], inner]), np.concatenate([inner, [t1]])):
             k = min(int(np.searchsorted(tau_edges, a, side='right')) - 1, len(segs) - 1)
-            slow.advance(x, a, b, segs[k], flow.l0, flow.l3, flow.k, flow.nl, c.mu_z, max_step)
+            stepper.step(x, segs[k], a, b)
         out[i] = x
         if progress is not None and i % report == 0:
             progress(i / (len(tau) - 1))

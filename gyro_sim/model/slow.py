@@ -267,19 +267,20 @@ def _bounce_step(zeta, zeta_d, tau0, tau1, seg, wb2, mu_z):
 
 
 @jit
-def _expm4(a, out):
-    """``exp(a)`` of a 4 x 4 matrix: scaling and squaring with a 14-term Taylor series."""
+def _expm4(a, factor, out, term, tmp):
+    """``out = exp(factor a)`` of a 4 x 4 matrix: scaling and squaring, 14-term Taylor series."""
     norm = 0.0
     for m in range(4):
         row = 0.0
         for n in range(4):
-            row += abs(a[m, n])
+            row += abs(a[m, n] * factor)
         norm = max(norm, row)
-    squarings = max(0, int(math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0)
-    scale = 0.5**squarings
-    term = np.eye(4)
-    out[:, :] = np.eye(4)
-    tmp = np.empty((4, 4))
+    squarings = int(math.ceil(math.log2(norm / 0.25))) if norm > 0.25 else 0
+    scale = factor * 0.5**squarings
+    for m in range(4):
+        for n in range(4):
+            term[m, n] = 1.0 if m == n else 0.0
+            out[m, n] = term[m, n]
     for i in range(1, 15):
         for m in range(4):
             for n in range(4):
@@ -287,8 +288,10 @@ def _expm4(a, out):
                 for q in range(4):
                     acc += term[m, q] * a[q, n]
                 tmp[m, n] = acc * scale / i
-        term[:, :] = tmp
-        out += term
+        for m in range(4):
+            for n in range(4):
+                term[m, n] = tmp[m, n]
+                out[m, n] += tmp[m, n]
     for _ in range(squarings):
         for m in range(4):
             for n in range(4):
@@ -296,7 +299,9 @@ def _expm4(a, out):
                 for q in range(4):
                     acc += out[m, q] * out[q, n]
                 tmp[m, n] = acc
-        out[:, :] = tmp
+        for m in range(4):
+            for n in range(4):
+                out[m, n] = tmp[m, n]
 
 
 @jit
@@ -321,21 +326,21 @@ def _rates(seg, t, out):
 
 
 @jit
-def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step):
+def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step, mats, vecs):
     """
     Advance the slow state ``x = (a_c, a_s, b_c, b_s, zeta, zeta')`` in place to ``tau1``.
 
     Lawson RK4 (integrating factor ``exp(L0 h)`` exact, the perturbation by RK4) in equal
-    steps of at most ``max_step``; the bounce by its exact linear step.
+    steps of at most ``max_step``; the bounce by its exact linear step. ``mats`` (4, 4, 4)
+    and ``vecs`` (9, 4) are scratch space, so a call allocates nothing.
     """
     n_steps = max(1, int(math.ceil((tau1 - tau0) / max_step - 1e-9)))
     h = (tau1 - tau0) / n_steps
-    e_half = np.empty((4, 4))
-    e_full = np.empty((4, 4))
-    _expm4(l0 * (0.5 * h), e_half)
-    _expm4(l0 * h, e_full)
-    k1, k2, k3, k4 = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    s, es, eh, y, om = np.empty(4), np.empty(4), np.empty(4), np.empty(4), np.empty(3)
+    e_half, e_full = mats[0], mats[1]
+    _expm4(l0, 0.5 * h, e_half, mats[2], mats[3])
+    _expm4(l0, h, e_full, mats[2], mats[3])
+    k1, k2, k3, k4 = vecs[0], vecs[1], vecs[2], vecs[3]
+    s, es, eh, y, om = vecs[4], vecs[5], vecs[6], vecs[7], vecs[8, :3]
     om_dot = seg[4:7]
     for i in range(n_steps):
         t = tau0 + i * h
@@ -372,6 +377,33 @@ def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step):
             x[m] = es[m] + h / 6.0 * (y[m] + 2.0 * eh[m] + k4[m])
         x[4], x[5] = _bounce_step(zeta, zeta_d, t, t + h, seg, wb2, mu_z)
     return x
+
+
+class SlowStepper:
+    """
+    Real-time stepping of the slow flow: ``step(x, seg, tau0, tau1)`` on the slow state.
+
+    Same interface as :class:`gyro_sim.model.integrate.Stepper`; scratch space is allocated
+    once, so a step allocates nothing.
+    """
+
+    def __init__(self, config: Config, order: str = 'floquet', max_step_periods: float = 8.0):
+        self.flow = slow_flow(config, order)
+        self.c = config.coeffs
+        self.max_step = max_step_periods * self.flow.period
+        self._mats = np.empty((4, 4, 4))
+        self._vecs = np.zeros((9, 4))
+
+    def initial(self, x0: np.ndarray, om0: np.ndarray) -> np.ndarray:
+        """Slow state from a dimensionless full state ``x0`` at drive phase 0 and rate ``om0``."""
+        return np.concatenate([self.flow.initial(x0[:4], om0), x0[4:]])
+
+    def step(self, x: np.ndarray, seg: np.ndarray, tau0: float, tau1: float) -> np.ndarray:
+        """Advance the slow state ``x`` in place from ``tau0`` to ``tau1`` under ``seg``."""
+        f = self.flow
+        advance(x, tau0, tau1, seg, f.l0, f.l3, f.k, f.nl, self.c.mu_z, self.max_step,
+                self._mats, self._vecs)
+        return x
 
 
 def validity(config: Config, rate_si: np.ndarray, max_tilt: float) -> list[str]:

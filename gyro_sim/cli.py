@@ -26,9 +26,9 @@ ERROR_EXIT_STATUS = 2
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'info': ('gyro_sim.info', 'show the installation and the ROS network settings in effect'),
     'simulate': ('gyro_sim.scenario.simulate_cmd',
-                 'run a scenario offline with the full, cubic or slow model; write a CSV'),
+                 'run a scenario offline with the full, cubic or slow model'),
     'calibrate': ('gyro_sim.calibrate_cmd',
-                  'print the derived numbers, calibrated gains and scale-factor nonlinearity'),
+                  'print the gains and scale-factor nonlinearity of a config'),
 }
 
 

@@ -5,10 +5,13 @@ The ``gyro_node`` executable: the ROS 2 face of the gyroscope emulator.
 SIGINT and SIGTERM: either one shuts the context down, spinning ends and the process exits
 with status 0. The executor is created before "gyro_node ready" is logged, because
 ``rclpy.spin()`` builds its executor on first use and fails with RCLError when a signal has
-already shut the context down.
+already shut the context down. A signal that arrives while the executor waits can also
+surface as RCLError ("context is not valid") from ``spin()``: once the context is down that is
+the shutdown we asked for, not a failure.
 """
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -43,6 +46,9 @@ def main(args: list[str] | None = None) -> None:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if rclpy.ok():
+            raise  # a real failure: the context is still up
     finally:
         executor.shutdown()
         node.destroy_node()

@@ -25,8 +25,8 @@ from gyro_sim.model import cubic, full
 from gyro_sim.model.jit import jit
 from gyro_sim.model.params import Coeffs
 
-#: Equations of motion by model name.
-ACCELERATIONS = {'full': full.accelerations, 'cubic': cubic.accelerations}
+#: Index of each model's equations of motion in the compiled kernels.
+MODEL_INDEX = {'full': 0, 'cubic': 1}
 
 #: Butcher tableau of the 8th-order Dormand-Prince method (12 stages).
 RK_A = np.ascontiguousarray(_dop853.A[:_dop853.N_STAGES, :_dop853.N_STAGES])
@@ -37,65 +37,69 @@ RK_C = np.ascontiguousarray(_dop853.C[:_dop853.N_STAGES])
 STEPS_PER_PERIOD = 24
 
 
-def _make_kernels(accel: Callable):
-    @jit
-    def rhs(tau, x, seg, c, out):
-        """First-order form ``x' = (alpha', alpha'', beta', beta'', zeta', zeta'')``."""
-        dt = tau - seg[0]
-        om = (seg[1] + seg[4] * dt, seg[2] + seg[5] * dt, seg[3] + seg[6] * dt)
-        a, b, z = accel(tau, x, om, (seg[4], seg[5], seg[6]), seg[7] + seg[8] * dt, c)
-        out[0], out[1], out[2], out[3], out[4], out[5] = x[1], a, x[3], b, x[5], z
+# The kernels select the equations of motion by an index rather than taking them as a function
+# argument or closing over them: numba caches neither of those across processes.
+@jit
+def rhs(model, tau, x, seg, c, out):
+    """First-order form ``x' = (alpha', alpha'', beta', beta'', zeta', zeta'')``."""
+    dt = tau - seg[0]
+    om = (seg[1] + seg[4] * dt, seg[2] + seg[5] * dt, seg[3] + seg[6] * dt)
+    om_dot = (seg[4], seg[5], seg[6])
+    f3 = seg[7] + seg[8] * dt
+    if model == 0:
+        a, b, z = full.accelerations(tau, x, om, om_dot, f3, c)
+    else:
+        a, b, z = cubic.accelerations(tau, x, om, om_dot, f3, c)
+    out[0], out[1], out[2], out[3], out[4], out[5] = x[1], a, x[3], b, x[5], z
 
-    @jit
-    def advance(x, tau0, tau1, seg, c, steps_per_period, rk_a, rk_b, rk_c, k, y):
-        """Advance ``x`` in place from tau0 to tau1; ``k`` (stages x 6), ``y`` (6) scratch."""
-        period = 2.0 * math.pi / max(c.nu, 1e-3)
-        n = max(1, int(math.ceil((tau1 - tau0) / period * steps_per_period - 1e-9)))
-        h = (tau1 - tau0) / n
-        stages = rk_b.shape[0]
-        for i in range(n):
-            tau = tau0 + i * h
-            for s in range(stages):
-                for m in range(6):
-                    acc = 0.0
-                    for r in range(s):
-                        acc += rk_a[s, r] * k[r, m]
-                    y[m] = x[m] + h * acc
-                rhs(tau + rk_c[s] * h, y, seg, c, k[s])
+
+@jit
+def advance(model, x, tau0, tau1, seg, c, steps_per_period, rk_a, rk_b, rk_c, k, y):
+    """Advance ``x`` in place from tau0 to tau1; ``k`` (stages x 6), ``y`` (6) scratch."""
+    period = 2.0 * math.pi / max(c.nu, 1e-3)
+    n = max(1, int(math.ceil((tau1 - tau0) / period * steps_per_period - 1e-9)))
+    h = (tau1 - tau0) / n
+    stages = rk_b.shape[0]
+    for i in range(n):
+        tau = tau0 + i * h
+        for s in range(stages):
             for m in range(6):
                 acc = 0.0
-                for s in range(stages):
-                    acc += rk_b[s] * k[s, m]
-                x[m] += h * acc
-
-    @jit
-    def sample(x, tau_edges, segments, tau_out, c, steps_per_period, rk_a, rk_b, rk_c, out):
-        """Integrate across segments, writing the state at each ``tau_out`` into ``out``."""
-        k = np.empty((rk_b.shape[0], 6))
-        y = np.empty(6)
-        tau = tau_edges[0]
-        i_out = 0
-        while i_out < tau_out.shape[0] and tau_out[i_out] <= tau:
-            out[i_out, :] = x
-            i_out += 1
-        for i in range(segments.shape[0]):
-            t_end = tau_edges[i + 1]
-            while tau < t_end:
-                target = t_end
-                if i_out < tau_out.shape[0] and tau_out[i_out] < t_end:
-                    target = tau_out[i_out]
-                advance(x, tau, target, segments[i], c, steps_per_period, rk_a, rk_b, rk_c,
-                        k, y)
-                tau = target
-                while i_out < tau_out.shape[0] and tau_out[i_out] <= tau:
-                    out[i_out, :] = x
-                    i_out += 1
-        return x
-
-    return rhs, advance, sample
+                for r in range(s):
+                    acc += rk_a[s, r] * k[r, m]
+                y[m] = x[m] + h * acc
+            rhs(model, tau + rk_c[s] * h, y, seg, c, k[s])
+        for m in range(6):
+            acc = 0.0
+            for s in range(stages):
+                acc += rk_b[s] * k[s, m]
+            x[m] += h * acc
 
 
-_KERNELS = {name: _make_kernels(accel) for name, accel in ACCELERATIONS.items()}
+@jit
+def sample(model, x, tau_edges, segments, tau_out, c, steps_per_period, rk_a, rk_b, rk_c,
+           out):
+    """Integrate across segments, writing the state at each ``tau_out`` into ``out``."""
+    k = np.empty((rk_b.shape[0], 6))
+    y = np.empty(6)
+    tau = tau_edges[0]
+    i_out = 0
+    while i_out < tau_out.shape[0] and tau_out[i_out] <= tau:
+        out[i_out, :] = x
+        i_out += 1
+    for i in range(segments.shape[0]):
+        t_end = tau_edges[i + 1]
+        while tau < t_end:
+            target = t_end
+            if i_out < tau_out.shape[0] and tau_out[i_out] < t_end:
+                target = tau_out[i_out]
+            advance(model, x, tau, target, segments[i], c, steps_per_period, rk_a, rk_b, rk_c,
+                    k, y)
+            tau = target
+            while i_out < tau_out.shape[0] and tau_out[i_out] <= tau:
+                out[i_out, :] = x
+                i_out += 1
+    return x
 
 
 def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0: np.ndarray,
@@ -121,7 +125,7 @@ def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0
         return _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, out)
     if method != 'rk8':
         raise ValueError(f'unknown method {method!r} (rk8 or scipy)')
-    _, _, sample = _KERNELS[model]
+    index = MODEL_INDEX[model]
     # Chunks of the output grid keep the compiled loop long and the progress report regular.
     bounds = np.linspace(0, len(tau_out), max(2, min(101, len(tau_out) // 50 + 1))).astype(int)
     tau = tau_edges[0]
@@ -129,7 +133,8 @@ def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0
         rows = slice(bounds[n], bounds[n + 1])  # a slice, so that `out[rows]` is a view
         t_end = tau_out[bounds[n + 1] - 1] if bounds[n + 1] > bounds[n] else tau_edges[-1]
         edges, segs = _clip_segments(tau_edges, segments, tau, t_end)
-        sample(x, edges, segs, tau_out[rows], c, steps_per_period, RK_A, RK_B, RK_C, out[rows])
+        sample(index, x, edges, segs, tau_out[rows], c, steps_per_period, RK_A, RK_B, RK_C,
+               out[rows])
         tau = t_end
         if progress is not None:
             progress((n + 1) / (len(bounds) - 1))
@@ -146,11 +151,11 @@ def _clip_segments(tau_edges, segments, t0, t1):
 
 
 def _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, out):
-    rhs, _, _ = _KERNELS[model]
+    index = MODEL_INDEX[model]
 
     def f(tau, y, seg):
         dy = np.empty(6)
-        rhs(tau, y, seg, c, dy)
+        rhs(index, tau, y, seg, c, dy)
         return dy
 
     out[tau_out <= tau_edges[0]] = x
@@ -179,7 +184,7 @@ class Stepper:
     """
 
     def __init__(self, model: str, c: Coeffs, steps_per_period: int = STEPS_PER_PERIOD):
-        _, self._advance, _ = _KERNELS[model]
+        self._model = MODEL_INDEX[model]
         self.c = c
         self.steps_per_period = steps_per_period
         self._k = np.empty((RK_B.shape[0], 6))
@@ -187,6 +192,6 @@ class Stepper:
 
     def step(self, x: np.ndarray, seg: np.ndarray, tau0: float, tau1: float) -> np.ndarray:
         """Advance ``x`` in place from ``tau0`` to ``tau1`` under input segment ``seg``."""
-        self._advance(x, tau0, tau1, seg, self.c, self.steps_per_period, RK_A, RK_B, RK_C,
-                      self._k, self._y)
+        advance(self._model, x, tau0, tau1, seg, self.c, self.steps_per_period, RK_A, RK_B,
+                RK_C, self._k, self._y)
         return x

@@ -162,3 +162,13 @@ def test_slow_flow_is_cached_and_checks_order(default):
     assert slow.slow_flow(default) is slow.slow_flow(default)
     with pytest.raises(ValueError, match='order'):
         slow.slow_flow(default, 'second')
+
+
+def test_validity_diagnostic_names_what_leaves_the_regime(default):
+    assert slow.validity(default, max_rate=10.0, max_tilt=1e-3) == []
+    reasons = slow.validity(default, max_rate=0.05 * default.w_t, max_tilt=0.05)
+    assert any('input rate' in r for r in reasons)
+    assert any('shifts the tilt frequency' in r for r in reasons)
+    kanso = load_config('kanso2004')
+    assert any('first-order closed form' in r
+               for r in slow.validity(kanso, 1.0, 1e-3, order='first'))

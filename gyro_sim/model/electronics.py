@@ -156,6 +156,6 @@ def nonlinearity_table(config: Config, rates=NONLINEARITY_RATES, model: str = 'f
             z = orbit_amplitudes(c, path)
             ip, _ = gains.project(np.array([z[0]]), np.array([z[1]]))
             readings.append(gains.rates(ip)[0, k] / rate)
-            tilt = max(tilt, np.abs(path[:, [0, 2]]).max())
+            tilt = max(tilt, np.hypot(path[:, 0], path[:, 2]).max())  # rim excursion / R
         rows.append((rate, readings[0], readings[1], tilt / contact))
     return rows

@@ -7,11 +7,21 @@ integrators run segment by segment between breakpoints and never step across a k
 """
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 
 from gyro_sim.errors import ConfigError
 from gyro_sim.model.params import Scaling, STANDARD_GRAVITY
+
+
+def _finite_number(value) -> bool:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:  # an integer too large for a float
+        return False
 
 
 @dataclass(frozen=True)
@@ -36,11 +46,9 @@ class Table:
             if not isinstance(row, dict) or set(row) != {'t', 'value'}:
                 raise ConfigError(f'{where}[{i}]: expected a mapping with keys t and value')
             t, v = row['t'], row['value']
-            if isinstance(t, bool) or not isinstance(t, (int, float)) or not np.isfinite(t):
+            if not _finite_number(t):
                 raise ConfigError(f'{where}[{i}].t: expected a finite number, got {t!r}')
-            if (not isinstance(v, list) or len(v) != 3 or any(
-                    isinstance(e, bool) or not isinstance(e, (int, float)) or not np.isfinite(e)
-                    for e in v)):
+            if not isinstance(v, list) or len(v) != 3 or not all(map(_finite_number, v)):
                 raise ConfigError(f'{where}[{i}].value: expected three finite numbers, got {v!r}')
             if ts and t <= ts[-1]:
                 raise ConfigError(f'{where}[{i}].t: times must increase ({t!r} after {ts[-1]!r})')

@@ -354,6 +354,15 @@ def config_dir(environ: Mapping[str, str] | None = None) -> Path:
     return found if found is not None else config_dir_candidates(environ)[0]
 
 
+def yaml_error_message(error: yaml.YAMLError) -> str:
+    """Return PyYAML's error as one line (its own text spans several, with a caret)."""
+    mark = getattr(error, 'problem_mark', None)
+    problem = getattr(error, 'problem', None)
+    if problem and mark is not None:
+        return f'{problem} at line {mark.line + 1}, column {mark.column + 1}'
+    return ' '.join(str(error).split())
+
+
 def load_config(path: str | Path | None = None) -> Config:
     """Read and validate a YAML configuration; None or a bare name picks a shipped one."""
     if path is None:
@@ -368,5 +377,5 @@ def load_config(path: str | Path | None = None) -> Config:
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f'{p}: not valid YAML ({exc})') from None
+        raise ConfigError(f'{p}: not valid YAML: {yaml_error_message(exc)}') from None
     return config_from_dict(data, source=str(p))

@@ -55,6 +55,8 @@ def run(config: Config, inputs: Inputs, duration: float, sample_rate: float,
     if model not in MODELS:
         raise ValueError(f'unknown model {model!r} (one of {", ".join(MODELS)})')
     n = int(math.floor(duration * sample_rate + 1e-9)) + 1
+    if n < 2:
+        raise ValueError(f'duration {duration} s at {sample_rate} Hz gives fewer than 2 samples')
     t = np.arange(n) / sample_rate
     sc = config.scaling
     x0 = np.zeros(6) if initial is None else sc.state_from_si(initial)

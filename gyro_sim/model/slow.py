@@ -406,17 +406,40 @@ class SlowStepper:
         return x
 
 
-def validity(config: Config, rate_si: np.ndarray, max_tilt: float) -> list[str]:
-    """Reasons (empty if none) why the slow flow may be inaccurate for these inputs."""
+def validity(config: Config, max_rate: float, max_tilt: float,
+             order: str = 'floquet') -> list[str]:
+    """
+    Return why the slow flow may be inaccurate here (empty when inside its regime).
+
+    ``max_rate`` (rad/s) and ``max_tilt`` (rad) are the largest input rate and tilt seen.
+    The regime: rates small against the tilt frequency (the Coriolis forcing is first order),
+    light damping, a drive near the tilt resonance, a cubic frequency shift small enough for
+    first-order averaging, and no parametric resonance of the bounce with the drive (the slow
+    flow keeps only the drive's mean stiffening of the bounce). For ``order='first'`` also a
+    small drive stiffening (its next order is missing there).
+    """
     c = config.coeffs
     reasons = []
-    om = float(np.max(np.abs(rate_si))) / config.w_t
-    if om > 0.05:
-        reasons.append(f'input rate {om:.3g} w_t is not small against the tilt frequency')
+    om = abs(max_rate) / config.w_t
+    if om > 0.02:
+        reasons.append(f'input rate {max_rate:.3g} rad/s is {om:.3g} w_t: not small against '
+                       'the tilt frequency')
     if abs(c.nu - 1) > 0.1:
         reasons.append(f'drive detuned by {abs(c.nu - 1):.3g} from the tilt resonance')
     if c.mu_t > 0.05:
         reasons.append(f'tilt damping 1/Q = {c.mu_t:.3g} is not small')
-    if max_tilt > 0.1:
-        reasons.append(f'tilt {max_tilt:.3g} rad is beyond the weakly nonlinear range')
+    shift = 3 * abs(cubic.tilt_cubic_stiffness(c)) * max_tilt**2 / 8
+    if shift > 0.01:
+        reasons.append(f'tilt {max_tilt:.3g} rad shifts the tilt frequency by {shift:.3g}: '
+                       'beyond first-order averaging of the cubic terms')
+    wb = math.sqrt(slow_flow(config, order).nl[4])
+    for n in (1, 2):
+        if abs(c.nu - wb / n) < 0.02:
+            reasons.append(f'drive at {c.nu:.3g} w_t is near the parametric resonance '
+                           f'w_b / {n} of the bounce')
+    if order == 'first':
+        stiffening = cubic.drive_stiffening(c) * c.phi_amp**2 / 2
+        if stiffening > 0.05:
+            reasons.append(f'drive stiffening {stiffening:.3g}: the first-order closed form '
+                           'misses its next order')
     return reasons

@@ -42,7 +42,7 @@ import yaml
 
 from gyro_sim.errors import ConfigError
 from gyro_sim.model.inputs import Inputs, Table
-from gyro_sim.model.params import Config, STANDARD_GRAVITY
+from gyro_sim.model.params import Config, STANDARD_GRAVITY, yaml_error_message
 
 #: Most rows a run may write: beyond it the CSV would take many gigabytes.
 MAX_ROWS = 50_000_000
@@ -213,15 +213,6 @@ def scenario_from_dict(data: Any, source: str = '<dict>') -> Scenario:
                     source=source)
 
 
-def _yaml_error(error: yaml.YAMLError) -> str:
-    # PyYAML's own text spans several lines (with a caret under the excerpt): keep one.
-    mark = getattr(error, 'problem_mark', None)
-    problem = getattr(error, 'problem', None)
-    if problem and mark is not None:
-        return f'{problem} at line {mark.line + 1}, column {mark.column + 1}'
-    return ' '.join(str(error).split())
-
-
 def _default_scenario() -> Scenario:
     rate = Table.from_rows([
         {'t': 0.0, 'value': [10.0, 0.0, 0.0]},
@@ -275,5 +266,5 @@ def load_scenario(path: str | Path) -> Scenario:
     try:
         data = yaml.safe_load(content)
     except yaml.YAMLError as error:
-        raise ConfigError(f'{path}: not valid YAML: {_yaml_error(error)}') from None
+        raise ConfigError(f'{path}: not valid YAML: {yaml_error_message(error)}') from None
     return scenario_from_dict(data, source=text)

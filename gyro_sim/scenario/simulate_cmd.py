@@ -148,8 +148,8 @@ def summary_lines(config: Config, table: np.ndarray, model: str) -> list[str]:
         lines.append('note: the drive is off, so no rate is sensed: the amplitude and rate '
                      'columns are nan')
     if model == 'slow':
-        true_rates = table[:, COLUMNS.index('true_rate_1'):]
-        for reason in slow.validity(config, true_rates, float(tilt.max())):
+        max_rate = float(np.abs(table[:, COLUMNS.index('true_rate_1'):]).max())
+        for reason in slow.validity(config, max_rate, float(tilt.max())):
             lines.append(f'note: the slow model may be inaccurate here: {reason}')
     return lines
 

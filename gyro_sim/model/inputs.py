@@ -95,8 +95,20 @@ class Inputs:
         Returns ``[tau0, om(3), om_dot(3), f3, f3_dot]``: on the segment
         ``om(tau) = om + om_dot (tau - tau0)`` and ``f3(tau) = f3 + f3_dot (tau - tau0)``.
         """
-        om = scaling.rate(self.angular_velocity(t))
-        om_dot = scaling.rate_dot(self.angular_velocity.slope(t))
-        f3 = scaling.force(self.specific_force(t))[2]
-        f3_dot = scaling.force(self.specific_force.slope(t))[2] / scaling.w_t
-        return np.array([scaling.tau(t), *om, *om_dot, f3, f3_dot])
+        return linear_segment(scaling, t, self.angular_velocity(t),
+                              self.angular_velocity.slope(t), self.specific_force(t),
+                              self.specific_force.slope(t))
+
+
+def linear_segment(scaling: Scaling, t: float, w, w_dot, f, f_dot) -> np.ndarray:
+    """
+    Dimensionless segment from SI values at time ``t``: rate, its slope, specific force, slope.
+
+    Returns ``[tau0, om(3), om_dot(3), f3, f3_dot]``; the one conversion every caller uses, so
+    that offline runs and the live emulator build bit-identical segments.
+    """
+    om = scaling.rate(w)
+    om_dot = scaling.rate_dot(w_dot)
+    f3 = scaling.force(f)[2]
+    f3_dot = scaling.force(f_dot)[2] / scaling.w_t
+    return np.array([scaling.tau(t), *om, *om_dot, f3, f3_dot])

@@ -1,0 +1,159 @@
+"""
+The live gyroscope: input samples in, one sensor sample out per input (ROS-free).
+
+:class:`Emulator` is what ``gyro_node`` runs and what an offline replay runs: each call of
+:meth:`Emulator.update` with a time-stamped substrate rate and specific force (SI, sensor
+frame) advances the model from the previous sample, with both inputs linear in between
+(the piecewise-linear table of the offline tools, built by the same
+:func:`gyro_sim.model.inputs.linear_segment`), and returns the sensor reading.
+
+- ``slow``: the state is the demodulated amplitude itself (the same stepper as
+  :func:`gyro_sim.model.simulate.run`, so a replay of the same samples agrees to round-off).
+- ``full``/``cubic``: the tilts are integrated on a grid of ``DEMOD_SAMPLES`` points per drive
+  period and demodulated over whole periods; a reading holds the last completed period (a
+  causal demodulator: up to one drive period behind the offline run, which interpolates
+  between period ends).
+
+Faults, as on a real part: ``contact`` when ``|z| + R sqrt(alpha^2 + beta^2)`` reaches the
+gap (the tilts read saturate at the gap), ``over range`` when a sensed rate exceeds
+``rate_range``; the rate outputs then saturate at the range.
+"""
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from gyro_sim.model import electronics, integrate, slow
+from gyro_sim.model.inputs import linear_segment
+from gyro_sim.model.params import Config
+from gyro_sim.model.simulate import MODELS, reconstruct, SLOW_MAX_STEP_PERIODS
+
+
+@dataclass(frozen=True)
+class Reading:
+    """One sensor sample (SI)."""
+
+    t: float                  # s, the input time it represents
+    rate: np.ndarray          # (2,) rad/s, estimates of Om1, Om2 (saturated on a fault)
+    in_phase: np.ndarray      # (2,) rad
+    quadrature: np.ndarray    # (2,) rad
+    tilt: np.ndarray          # (3,) alpha (rad), beta (rad), z (m)
+    true_rate: np.ndarray     # (3,) rad/s, the input
+    faults: tuple[str, ...]   # () when healthy, else 'contact' and/or 'over range'
+
+    @property
+    def rate_error(self) -> np.ndarray:
+        """Estimate minus truth for the two sensed axes (rad/s)."""
+        return self.rate - self.true_rate[:2]
+
+
+class Emulator:
+    """A gyroscope driven by input samples; see the module docstring."""
+
+    def __init__(self, config: Config, model: str = 'slow', rate_range: float = math.inf,
+                 initial: np.ndarray | None = None):
+        if model not in MODELS:
+            raise ValueError(f'unknown model {model!r} (one of {", ".join(MODELS)})')
+        self.config = config
+        self.model = model
+        self.rate_range = rate_range
+        self.gains = electronics.calibrate(config)
+        self._sc = config.scaling
+        self._c = config.coeffs
+        self._x0 = np.zeros(6) if initial is None else self._sc.state_from_si(initial)
+        self._contact = config.device.gap / config.device.radius
+        if model == 'slow':
+            self._slow = slow.SlowStepper(config, max_step_periods=SLOW_MAX_STEP_PERIODS)
+        self._last = None  # (t, w, f) of the previous sample
+        self._slopes = (np.zeros(3), np.zeros(3))  # input slopes over the last interval
+        self._t0 = 0.0
+        self._x = None
+
+    @property
+    def started(self) -> bool:
+        """Whether a first sample has set the time origin."""
+        return self._last is not None
+
+    def update(self, t: float, w: np.ndarray, f: np.ndarray) -> Reading:
+        """
+        Advance to time ``t`` (s) with rate ``w`` (rad/s) and specific force ``f`` (m/s^2).
+
+        The first call sets the time origin and the drive phase 0. Pass ``t`` from a nearby
+        origin (e.g. seconds since the first stamp, from integer nanoseconds): a float of
+        epoch seconds has a 0.2 us resolution, a visible drive phase at tens of kHz.
+        """
+        w = np.asarray(w, dtype=float)
+        f = np.asarray(f, dtype=float)
+        if self._last is None:
+            self._start(t, w)
+        else:
+            t_prev, w_prev, f_prev = self._last
+            if not t > t_prev:
+                raise ValueError(f'time {t!r} does not follow {t_prev!r}')
+            dt = t - t_prev
+            self._slopes = (w - w_prev) / dt, (f - f_prev) / dt
+            seg = linear_segment(self._sc, t_prev - self._t0, w_prev, self._slopes[0],
+                                 f_prev, self._slopes[1])
+            self._advance(seg, self._sc.tau(t_prev - self._t0), self._sc.tau(t - self._t0))
+        self._last = (t, w, f)
+        return self._reading(t, w, f)
+
+    def _start(self, t: float, w: np.ndarray) -> None:
+        self._t0 = t
+        if self.model == 'slow':
+            self._x = self._slow.initial(self._x0, self._sc.rate(w))
+        else:
+            self._x = self._x0.copy()
+            n = electronics.DEMOD_SAMPLES
+            self._ring = np.zeros((2, n), dtype=complex)  # alpha, beta products this period
+            self._k = 0  # index of the last fine-grid point reached
+            self._z = np.full(2, np.nan + 0j)  # (Z_alpha, Z_beta) of the last whole period
+
+    def _advance(self, seg: np.ndarray, tau0: float, tau1: float) -> None:
+        if self.model == 'slow':
+            self._slow.step(self._x, seg, tau0, tau1)
+            return
+        n = electronics.DEMOD_SAMPLES
+        h = 2 * math.pi / self._c.nu / n
+        k1 = int(math.floor(tau1 / h + 1e-9))
+        grid = np.append(np.arange(self._k + 1, k1 + 1) * h, tau1)
+        states = np.empty((len(grid), 6))
+        edges = np.array([tau0, tau1])
+        integrate.sample(integrate.MODEL_INDEX[self.model], self._x, edges, seg[None, :],
+                         grid, self._c, integrate.STEPS_PER_PERIOD, integrate.RK_A,
+                         integrate.RK_B, integrate.RK_C, states)
+        for i, k in enumerate(range(self._k + 1, k1 + 1)):
+            ref = 2.0 * np.exp(1j * self._c.nu * k * h)
+            self._ring[:, k % n] = states[i, 0] * ref, states[i, 2] * ref
+            if k % n == 0:
+                self._z = self._ring.mean(axis=1)
+        self._k = k1
+
+    def _reading(self, t: float, w: np.ndarray, f: np.ndarray) -> Reading:
+        x = self._x
+        if self.model == 'slow':
+            tau = np.array([self._sc.tau(t - self._t0)])
+            # quasi-static tilts from the slope of the interval just integrated (causal)
+            seg = linear_segment(self._sc, t - self._t0, w, self._slopes[0], f, self._slopes[1])
+            tilts = reconstruct(self._c, x[None, :4], tau, seg[None, :], tau)[0]
+            alpha, beta, zeta = tilts[0], tilts[2], x[4]
+            z_alpha, z_beta = complex(x[0], x[1]), complex(x[2], x[3])
+        else:
+            alpha, beta, zeta = x[0], x[2], x[4]
+            z_alpha, z_beta = self._z
+        ip, quad = self.gains.project(np.array([z_beta]), np.array([z_alpha]))
+        rate = self.gains.rates(ip)[0]
+        faults = []
+        rim = math.hypot(alpha, beta)
+        if abs(zeta) + rim >= self._contact:
+            faults.append('contact')
+            scale = max(self._contact - abs(zeta), 0.0) / rim if rim > 0 else 0.0
+            alpha, beta = alpha * min(scale, 1.0), beta * min(scale, 1.0)
+            zeta = math.copysign(min(abs(zeta), self._contact), zeta)
+        if np.any(np.abs(rate) > self.rate_range):
+            faults.append('over range')
+        rate = np.clip(rate, -self.rate_range, self.rate_range)
+        return Reading(t=t, rate=rate, in_phase=ip[0], quadrature=quad[0],
+                       tilt=np.array([alpha, beta, zeta * self.config.device.radius]),
+                       true_rate=w.copy(), faults=tuple(faults))

@@ -1,0 +1,79 @@
+"""The live emulator: sample-by-sample updates reproduce the offline run; faults saturate."""
+
+import numpy as np
+import pytest
+
+from gyro_sim.model import electronics, emulator, simulate
+from gyro_sim.model.inputs import Inputs, Table
+from gyro_sim.model.params import load_config, STANDARD_GRAVITY
+
+
+@pytest.fixture(scope='module')
+def config():
+    return load_config('default')
+
+
+def _history(duration=0.15, fs=1000.0):
+    t = np.arange(int(duration * fs) + 1) / fs
+    w = np.zeros((len(t), 3))
+    w[:, 0] = np.where(t >= 0.02, 5.0, 0.0)
+    w[:, 1] = np.where(t > 0.08, 3.0, 0.0)
+    w[:, 2] = np.where(t > 0.08, 20.0, 0.0)
+    f = np.tile([0.0, 0.0, STANDARD_GRAVITY], (len(t), 1))
+    return t, w, f, fs
+
+
+def _offline_rates(config, t, w, f, fs, model):
+    run = simulate.run(config, Inputs(Table(t, w), Table(t, f)), t[-1], fs, model)
+    gains = electronics.calibrate(config)
+    ip, _ = gains.project(run.z1, run.z2)
+    return gains.rates(ip), run
+
+
+def test_slow_updates_equal_the_offline_run_to_round_off(config):
+    t, w, f, fs = _history()
+    offline, run = _offline_rates(config, t, w, f, fs, 'slow')
+    emu = emulator.Emulator(config, 'slow')
+    readings = [emu.update(t[k], w[k], f[k]) for k in range(len(t))]
+    live = np.array([r.rate for r in readings])
+    assert np.abs(live - offline).max() < 1e-9 * np.abs(offline).max()
+    tilts = np.array([r.tilt[:2] for r in readings])
+    # the quasi-static tilt takes the input slope of the interval just integrated (causal),
+    # the offline run that of the interval starting there: they differ where the slope changes
+    slopes = np.diff(w, axis=0)
+    steady = np.ones(len(t), dtype=bool)
+    steady[1:-1] = np.all(slopes[1:] == slopes[:-1], axis=1)
+    diff = np.abs(tilts - run.state[:, [0, 2]])
+    assert diff[steady].max() < 1e-9 * np.abs(run.state[:, 2]).max()
+    assert diff.max() < 2 * np.abs(slopes).max() * fs / config.w_t**2
+    assert readings[-1].rate_error == pytest.approx(live[-1] - w[-1, :2])
+
+
+def test_full_updates_settle_on_the_offline_reading(config):
+    t, w, f, fs = _history(0.1)
+    offline, _ = _offline_rates(config, t, w, f, fs, 'full')
+    emu = emulator.Emulator(config, 'full')
+    live = np.array([emu.update(t[k], w[k], f[k]).rate for k in range(len(t))])
+    assert live[-1] == pytest.approx(offline[-1], rel=1e-6)
+
+
+def test_time_must_increase(config):
+    emu = emulator.Emulator(config)
+    emu.update(1.0, np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match='does not follow'):
+        emu.update(1.0, np.zeros(3), np.zeros(3))
+
+
+def test_faults_saturate_the_outputs(config):
+    contact = config.device.gap / config.device.radius
+    emu = emulator.Emulator(config, rate_range=2.0,
+                            initial=np.array([2 * contact, 0, 0, 0, 0, 0]))
+    r = emu.update(0.0, np.array([5.0, 0, 0]), np.zeros(3))
+    assert 'contact' in r.faults
+    assert np.hypot(r.tilt[0], r.tilt[1]) <= contact * (1 + 1e-12)
+    emu = emulator.Emulator(config, rate_range=2.0)
+    t, w, f, _ = _history(0.15)
+    readings = [emu.update(t[k], w[k], f[k]) for k in range(len(t))]
+    assert 'over range' in readings[-1].faults
+    assert np.abs(readings[-1].rate).max() == pytest.approx(2.0)
+    assert readings[0].faults == ()

@@ -131,12 +131,12 @@ def _monodromy(c: Coeffs, seg: np.ndarray):
     x0 = base[0]
     h = 1e-7
     phis = np.empty((n + 1, 4, 4))
-    for col, k in enumerate((0, 1, 2, 3)):
+    for k in range(4):
         dx = np.zeros(6)
         dx[k] = h
         plus = integrate.solve('full', c, seg, edges, x0 + dx, taus)
         minus = integrate.solve('full', c, seg, edges, x0 - dx, taus)
-        phis[:, :, col] = ((plus - minus) / (2 * h))[:, :4]
+        phis[:, :, k] = ((plus - minus) / (2 * h))[:, :4]
     return phis
 
 
@@ -153,42 +153,37 @@ def _demod_map(c: Coeffs, phis: np.ndarray) -> np.ndarray:
     return d
 
 
-def _matrices_floquet(config: Config):
-    c = config.coeffs
-    seg0 = electronics.rest_segment(config, np.zeros(3))
-    phis = _monodromy(c, seg0)
+def _linear_part(c: Coeffs, seg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(L, D)``: slow linear dynamics ``D log(Psi) D^-1 / T`` and the demodulation map."""
+    phis = _monodromy(c, seg)
     d = _demod_map(c, phis)
     period = 2 * math.pi / c.nu
-    lam = np.real(logm(phis[-1])) / period
-    l0 = d @ lam @ np.linalg.inv(d)
-    # Steady response per unit rate (dimensionless), from the full model's periodic orbits.
-    w_t = config.w_t
+    return d @ (np.real(logm(phis[-1])) / period) @ np.linalg.inv(d), d
+
+
+def _matrices_floquet(config: Config):
+    c = config.coeffs
+    l0, d = _linear_part(c, electronics.rest_segment(config, np.zeros(3)))
+    # Steady response per unit (dimensionless) rate, from the full model's periodic orbits at
+    # +/- a small rate: demodulated amplitudes and the state at drive phase 0.
     r = electronics.CALIBRATION_RATE
+    om = r / config.w_t
     dz = np.empty((4, 3))
-    for axis in range(3):
-        rate = np.zeros(3)
-        rate[axis] = r
-        z1p, z2p = electronics.steady_response(config, rate)
-        z1m, z2m = electronics.steady_response(config, -rate)
-        za, zb = (z2p - z2m) / (2 * r / w_t), (z1p - z1m) / (2 * r / w_t)
-        dz[:, axis] = (za.real, za.imag, zb.real, zb.imag)
-    k = -l0 @ dz
     dy = np.empty((4, 3))
     for axis in range(3):
         rate = np.zeros(3)
         rate[axis] = r
-        plus = electronics.periodic_orbit('full', c, electronics.rest_segment(config, rate))
-        minus = electronics.periodic_orbit('full', c, electronics.rest_segment(config, -rate))
-        dy[:, axis] = (plus[0, :4] - minus[0, :4]) / (2 * r / w_t)
-    # Normal-rate coupling: Floquet at +/- a small om3 (the forcing above is at om3 = 0).
-    h3 = r / w_t
-    l3 = np.zeros((4, 4))
-    for sign in (1.0, -1.0):
-        seg = electronics.rest_segment(config, np.array([0.0, 0.0, sign * r]))
-        ph = _monodromy(c, seg)
-        l3 += sign * (_demod_map(c, ph) @ (np.real(logm(ph[-1])) / period)
-                      @ np.linalg.inv(_demod_map(c, ph)))
-    l3 /= 2 * h3
+        plus, minus = (electronics.periodic_orbit('full', c, electronics.rest_segment(
+            config, sign * rate)) for sign in (1.0, -1.0))
+        (z1p, z2p), (z1m, z2m) = (electronics.orbit_amplitudes(c, p) for p in (plus, minus))
+        za, zb = (z2p - z2m) / (2 * om), (z1p - z1m) / (2 * om)
+        dz[:, axis] = (za.real, za.imag, zb.real, zb.imag)
+        dy[:, axis] = (plus[0, :4] - minus[0, :4]) / (2 * om)
+    k = -l0 @ dz
+    # Normal-rate coupling: the linear part at +/- a small om3.
+    l3_plus, _ = _linear_part(c, electronics.rest_segment(config, np.array([0.0, 0.0, r])))
+    l3_minus, _ = _linear_part(c, electronics.rest_segment(config, np.array([0.0, 0.0, -r])))
+    l3 = (l3_plus - l3_minus) / (2 * om)
     return l0, l3, k, d, dy
 
 

@@ -49,7 +49,9 @@ def gain_lines(config: Config) -> list[str]:
     floquet = slow.steady_gains(slow.slow_flow(config, 'floquet'), config.w_t)
     lines = [
         'calibrated gains: |G| in rad per rad/s, phase in deg against cos(wd t) (the drive',
-        'velocity); rel. diff = |G - G_full| / |G_full|',
+        "velocity); rel. diff = |G - G_full| / |G_full|. The Floquet slow flow (the node's",
+        'default) has its forcing matched to the full model, so it reads back by construction;',
+        'the closed form shows what the leading order alone would give.',
         f'{"":<16}  {"full model (factory)":^22}  {"leading-order closed form":^33}'
         f'  {"Floquet slow flow":^33}'.rstrip(),
         f'{"axis":<16}' + f'  {"|G|":>12}{"phase":>10}'

@@ -1,40 +1,291 @@
 """
 The ``gyro_node`` executable: the ROS 2 face of the gyroscope emulator.
 
+A thin adapter: each accepted input message becomes one ``Emulator.update`` (time in seconds
+since the first accepted stamp, from integer nanoseconds, so the drive phase survives epoch
+stamps) and the reading becomes the outputs, stamped with the input stamp. Between inputs the
+model holds nothing: rate and specific force are linear from one input to the next
+(``gyro_sim.model.emulator``). Plain ``Twist`` has no stamp: its receive time on the node's
+clock (ROS time, so ``use_sim_time`` works) stands in.
+
+Rejected, counted per reason in ``/diagnostics`` and warned about (throttled), with the
+state unchanged: non-finite fields, absurd magnitudes (``conversions.MAX_INPUT_*``), an empty
+``frame_id`` on stamped inputs, a stamp that repeats or goes backwards. A gap longer than
+``max_gap`` is integrated through (inputs linear across it) and counted. ``contact`` and
+``over range`` are sensor faults: the outputs saturate (the Emulator does it) and diagnostics
+are ERROR while one is active.
+
 ``main()`` follows the Jazzy talker of ros2/demos. rclpy's default signal handlers cover
 SIGINT and SIGTERM: either one shuts the context down, spinning ends and the process exits
-with status 0. The executor is created before "gyro_node ready" is logged, because
-``rclpy.spin()`` builds its executor on first use and fails with RCLError when a signal has
-already shut the context down. A signal that arrives while the executor waits can also
-surface as RCLError ("context is not valid") from ``spin()``: once the context is down that is
-the shutdown we asked for, not a failure.
+with status 0. Outputs are published inside the input callback, so nothing is pending then.
+The executor is created before "gyro_node ready" is logged, because ``rclpy.spin()`` builds
+its executor on first use and fails with RCLError when a signal has already shut the context
+down. A signal that arrives while the executor waits can also surface as RCLError ("context
+is not valid") from ``spin()``: once the context is down that is the shutdown we asked for,
+not a failure. A bad parameter at start logs one error and exits with status 1.
 """
 
+from collections import Counter, deque
+import copy
+import math
+import sys
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu
 
+from gyro_sim.errors import ConfigError
+from gyro_sim.model import slow
+from gyro_sim.model.emulator import Emulator, Reading
+from gyro_sim.model.params import load_config
+from gyro_sim.ros import conversions, parameters
 from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LOOPBACK_RANGE
+
+DIAGNOSTICS_PERIOD_S = 1.0
+WARN_THROTTLE_S = 1.0
+LATENCY_WINDOW = 10000  # callbacks kept for the latency percentiles
+MODEL_RELATIVE_ERROR = 0.01  # the calibrated slow model's accuracy (issue 4: within 1 %)
+MIN_RATE_STDDEV = 1.0e-4  # rad/s
+# Outputs are reliable (a reliable publisher also serves best-effort subscribers).
+OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class GyroNode(Node):
-    """The gyroscope emulator node; it has no publishers or parameters yet."""
+    """The gyroscope emulator node; see the module docstring."""
 
     def __init__(self) -> None:
         super().__init__('gyro_node')
+        parameters.declare(self)
+        values = parameters.values(self)
+        for name, value in values.items():
+            reason = parameters.problem(name, value)
+            if reason:
+                raise ConfigError(f'parameter {reason}')
+        try:
+            self.config = load_config(values['config_file'])
+        except ConfigError as error:
+            raise ConfigError(f'parameter config_file: {error}') from None
+        self.emulator = Emulator(self.config, values['model'],
+                                 rate_range=values['rate_range'] or math.inf)
+        self._apply(values)
+        self._messages = conversions.OutputMessages()
+        self._warm_up()
+        self._t0_ns: int | None = None  # the first accepted stamp: the model's time origin
+        self._last_ns: int | None = None
+        self._last_out_ns: int | None = None
+        self._last_reading: Reading | None = None
+        self._inputs: Counter[str] = Counter()
+        self._rejected: Counter[str] = Counter()
+        self._outputs = 0
+        self._gaps = 0
+        self._longest_gap = 0.0
+        self._fault_events: Counter[str] = Counter()
+        self._max_rate = 0.0
+        self._max_tilt = 0.0
+        self._latency_ns: deque[int] = deque(maxlen=LATENCY_WINDOW)
+        self._max_latency_ns = 0
+        self._window = [0.0, 0]  # simulated s, callback ns since the last diagnostics
+        self._validity = slow.validity(self.config, 0.0, 0.0)
+
+        self._pubs = tuple(self.create_publisher(kind, topic, OUTPUT_QOS) for kind, topic in (
+            (Imu, 'gyro/imu'), (Vector3Stamped, 'gyro/tilt'),
+            (Vector3Stamped, 'gyro/quadrature'), (Vector3Stamped, 'gyro/rate_error')))
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Imu, 'substrate/imu', self._on_imu, qos_profile_sensor_data)
+        self.create_subscription(Twist, 'substrate/twist', self._on_twist,
+                                 qos_profile_sensor_data)
+        self.create_subscription(TwistStamped, 'substrate/twist_stamped',
+                                 self._on_twist_stamped, qos_profile_sensor_data)
+        self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self.add_on_set_parameters_callback(self._validate)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
+
+    def _warm_up(self) -> None:
+        # The first steps load compiled kernels (~20 ms): do them on a copy, not on the
+        # first inputs, which would otherwise overflow the sensor-data queue.
+        spare = copy.deepcopy(self.emulator)
+        for k in range(3):
+            reading = spare.update(k * 1e-3, np.zeros(3), conversions.STANDARD_GRAVITY
+                                   * np.array(conversions.UP_AXES['+z']))
+            self._messages.fill(reading, k, 'warm_up', 1.0)
+
+    # parameters -------------------------------------------------------------------------
+
+    def _apply(self, values: dict) -> None:
+        self.params = values
+        self.mounting = conversions.Mounting(values['mounting_rpy'], values['lever_arm'],
+                                             values['up_axis'], values['twist_linear'])
+        self.emulator.rate_range = values['rate_range'] or math.inf
+        rate = values['output_rate']
+        self._out_period_ns = round(1e9 / rate) if rate > 0 else 0
+
+    def _validate(self, params: list[Parameter]) -> SetParametersResult:
+        for param in params:
+            reason = parameters.problem(param.name, param.value)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params: list[Parameter]) -> None:
+        self._apply(parameters.values(self))
+        self.get_logger().info('parameters set: ' + ', '.join(
+            f'{p.name}={p.value}' for p in params))
+
+    # inputs -----------------------------------------------------------------------------
+
+    def _reject(self, reason: str, source: str) -> None:
+        self._rejected[reason] += 1
+        total = sum(self._rejected.values())
+        self.get_logger().warning(
+            f'rejected an input on substrate/{source}: {reason} ({total} so far)',
+            throttle_duration_sec=WARN_THROTTLE_S)
+
+    def _on_imu(self, msg: Imu) -> None:
+        start = time.perf_counter_ns()
+        t_ns, w, f = conversions.imu_input(msg)
+        self._step('imu', msg.header.frame_id, t_ns, w, f, None, start)
+
+    def _on_twist_stamped(self, msg: TwistStamped) -> None:
+        start = time.perf_counter_ns()
+        t_ns, w, v = conversions.twist_stamped_input(msg)
+        self._step('twist_stamped', msg.header.frame_id, t_ns, w, None, v, start)
+
+    def _on_twist(self, msg: Twist) -> None:
+        start = time.perf_counter_ns()
+        w, v = conversions.twist_input(msg)
+        self._step('twist', None, self.get_clock().now().nanoseconds, w, None, v, start)
+
+    def _step(self, source: str, frame_id: str | None, t_ns: int, w: np.ndarray,
+              f: np.ndarray | None, v: np.ndarray | None, start_ns: int) -> None:
+        self._inputs[source] += 1
+        if f is not None:
+            reason = conversions.input_problem(w, f, conversions.MAX_INPUT_FORCE)
+        else:
+            reason = conversions.input_problem(w, v, conversions.MAX_INPUT_SPEED)
+        if reason is None and frame_id == '':
+            reason = 'empty frame_id'
+        if reason is None and self._last_ns is not None and t_ns <= self._last_ns:
+            reason = 'stamp not increasing'
+        if reason:
+            self._reject(reason, source)
+            return
+        if f is None:
+            f = self.mounting.twist_force(t_ns, w, v)
+        w_e, f_e = self.mounting.to_sensor(t_ns, w, f)
+        if self._t0_ns is None:
+            self._t0_ns = t_ns
+        reading = self.emulator.update((t_ns - self._t0_ns) * 1e-9, w_e, f_e)
+        if self._last_ns is not None:
+            gap = (t_ns - self._last_ns) * 1e-9
+            self._window[0] += gap
+            if gap > self.params['max_gap']:
+                self._gaps += 1
+                self._longest_gap = max(self._longest_gap, gap)
+        self._last_ns = t_ns
+        self._track(reading)
+        if (not self._out_period_ns or self._last_out_ns is None
+                or t_ns - self._last_out_ns >= self._out_period_ns):
+            self._last_out_ns = t_ns
+            # A publish costs about 0.1 ms here even with no subscriber: skip unheard topics.
+            for pub, out in zip(self._pubs, self._messages.fill(
+                    reading, t_ns, self.params['frame_id'], self._rate_variance(reading))):
+                if pub.get_subscription_count():
+                    pub.publish(out)
+            self._outputs += 1
+        elapsed = time.perf_counter_ns() - start_ns
+        self._latency_ns.append(elapsed)
+        self._max_latency_ns = max(self._max_latency_ns, elapsed)
+        self._window[1] += elapsed
+
+    def _track(self, reading: Reading) -> None:
+        previous = self._last_reading.faults if self._last_reading else ()
+        for fault in reading.faults:
+            if fault not in previous:
+                self._fault_events[fault] += 1
+                self.get_logger().error(f'sensor fault: {fault}',
+                                        throttle_duration_sec=WARN_THROTTLE_S)
+        self._last_reading = reading
+        self._max_rate = max(self._max_rate, float(np.max(np.abs(reading.true_rate))))
+        self._max_tilt = max(self._max_tilt, math.hypot(reading.tilt[0], reading.tilt[1]))
+
+    def _rate_variance(self, reading: Reading):
+        stddev = self.params['rate_stddev']
+        if stddev > 0:
+            return stddev * stddev
+        return np.maximum(MODEL_RELATIVE_ERROR * np.abs(reading.rate), MIN_RATE_STDDEV) ** 2
+
+    # diagnostics ------------------------------------------------------------------------
+
+    def _publish_diagnostics(self) -> None:
+        self._validity = slow.validity(self.config, self._max_rate, self._max_tilt)
+        simulated, callback_ns = self._window
+        self._window = [0.0, 0]
+        faults = self._last_reading.faults if self._last_reading else ()
+        latencies = np.array(self._latency_ns) * 1e-3 if self._latency_ns else np.zeros(1)
+        values = {
+            'model': self.params['model'],
+            'config_file': self.params['config_file'],
+            'slow model validity': '; '.join(self._validity) or 'inside its regime',
+            'real-time factor (simulated s / callback s)':
+                f'{simulated / (callback_ns * 1e-9):.3g}' if callback_ns else 'n/a',
+            'callback latency p50 (us)': f'{np.percentile(latencies, 50):.1f}',
+            'callback latency p99 (us)': f'{np.percentile(latencies, 99):.1f}',
+            'callback latency max (us)': f'{self._max_latency_ns * 1e-3:.1f}',
+            'outputs': str(self._outputs),
+            'gaps': str(self._gaps),
+            'longest gap (s)': f'{self._longest_gap:.6g}',
+            'faults active': ', '.join(faults) or 'none',
+        }
+        for source in ('imu', 'twist', 'twist_stamped'):
+            values[f'inputs {source}'] = str(self._inputs[source])
+        values['rejected'] = str(sum(self._rejected.values()))
+        for reason, count in sorted(self._rejected.items()):
+            values[f'rejected {reason}'] = str(count)
+        for fault, count in sorted(self._fault_events.items()):
+            values[f'fault events {fault}'] = str(count)
+        if faults:
+            level, message = DiagnosticStatus.ERROR, 'sensor fault: ' + ', '.join(faults)
+        elif self._validity:
+            level, message = DiagnosticStatus.WARN, 'outside the slow model regime'
+        elif self._rejected or self._gaps:
+            level, message = DiagnosticStatus.WARN, 'inputs rejected or gaps seen'
+        else:
+            level, message = DiagnosticStatus.OK, 'ok'
+        status = DiagnosticStatus(
+            level=level, name='gyro_node: emulator', message=message,
+            hardware_id=f'gyro_sim {self.params["config_file"]}',
+            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        array = DiagnosticArray(status=[status])
+        array.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(array)
 
 
-def main(args: list[str] | None = None) -> None:
+def main(args: list[str] | None = None) -> int:
     """
     Run ``gyro_node`` until SIGINT or SIGTERM.
 
     :param args: command line arguments for rclpy, ``sys.argv`` when None
+    :returns: the exit status: 0 after a signal, 1 when a parameter is bad at start
     """
     # rcl reads the discovery range in rclpy.init(), so the default must be in place first.
     loopback_applied = apply_loopback_default()
     rclpy.init(args=args)
-    node = GyroNode()
+    try:
+        node = GyroNode()
+    except (ConfigError, ParameterException, ValueError) as error:
+        rclpy.logging.get_logger('gyro_node').error(f'cannot start: {error}')
+        rclpy.try_shutdown()
+        return 1
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     try:
@@ -42,7 +293,10 @@ def main(args: list[str] | None = None) -> None:
             node.get_logger().info(
                 f'{DISCOVERY_RANGE_VAR} was unset; using {LOOPBACK_RANGE} (DDS stays on loopback)'
             )
-        node.get_logger().info('gyro_node ready')
+        p = node.params
+        node.get_logger().info(
+            f'gyro_node ready: model {p["model"]}, config {p["config_file"]}, '
+            f'frame_id {p["frame_id"]}, output_rate {p["output_rate"]}')
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -53,3 +307,8 @@ def main(args: list[str] | None = None) -> None:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

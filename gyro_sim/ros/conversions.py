@@ -1,0 +1,195 @@
+"""
+Messages to model inputs and model outputs to messages: the only module touching fields.
+
+Inputs. ``sensor_msgs/Imu`` gives the stamp, the rate ``w`` (angular_velocity, rad/s) and the
+specific force ``f`` (linear_acceleration, m/s^2). ``geometry_msgs/TwistStamped`` and
+``Twist`` give ``w`` (angular) and a linear velocity ``v``; ``f`` is then either gravity's
+reaction along the up axis of the input frame (``twist_linear='gravity'``: ``f = g up``, the
+frame assumed level) or that plus the frame's acceleration (``'differentiate'``:
+``f = g up + dv/dt + w x v``, ``v`` a body-frame velocity, ``dv/dt`` the backward difference
+of successive inputs, zero for the first).
+
+Mounting. ``mounting_rpy = (roll, pitch, yaw)`` (rad) is the orientation of the gyro's sensor
+frame E in the input frame, as in a URDF joint or a tf2 static transform from the input frame
+to E: ``R = Rz(yaw) Ry(pitch) Rx(roll)`` has the E axes as columns, in input-frame
+components, and a vector maps as ``v_E = R^T v_in``. Yaw 90 deg puts E1 on the input's +y
+and E2 on its -x. The lever arm ``r`` (m, input frame) is where the gyro sits relative to the
+input frame's origin: ``f`` at the gyro is ``f + w' x r + w x (w x r)``, ``w'`` the backward
+difference of successive rates (zero for the first input).
+
+Outputs (REP 145, sensor frame E, stamp = the input stamp): ``gyro/imu`` carries the rates
+about E1 and E2. The orientation and the linear acceleration are not measured: element 0 of
+their covariances is -1, their values are zero (orientation the zero quaternion, clearly not
+a rotation). REP 145 and the Imu message mark a missing field only as a whole, so the E3 rate,
+which this gyroscope does not sense, reads 0 with the variance ``UNSENSED_VARIANCE``: a
+consumer that fuses it gives it no weight. The E1/E2 variances are ``rate_stddev^2``.
+"""
+
+import math
+
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+import numpy as np
+from sensor_msgs.msg import Imu
+
+from gyro_sim.model.emulator import Reading
+
+STANDARD_GRAVITY = 9.80665  # m/s^2
+UNSENSED_VARIANCE = 1.0e6  # (rad/s)^2: the E3 rate is not sensed
+# Inputs beyond these are not physical for a MEMS part on a vehicle: rejected, not simulated.
+MAX_INPUT_RATE = 1.0e4  # rad/s
+MAX_INPUT_FORCE = 1.0e5  # m/s^2, about 10^4 g
+MAX_INPUT_SPEED = 1.0e4  # m/s
+UP_AXES = {'+x': (1.0, 0.0, 0.0), '-x': (-1.0, 0.0, 0.0), '+y': (0.0, 1.0, 0.0),
+           '-y': (0.0, -1.0, 0.0), '+z': (0.0, 0.0, 1.0), '-z': (0.0, 0.0, -1.0)}
+TWIST_LINEAR_MODES = ('gravity', 'differentiate')
+
+
+def stamp_to_ns(stamp) -> int:
+    """Return a ``builtin_interfaces/Time`` as integer nanoseconds."""
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def ns_to_stamp(ns: int, stamp) -> None:
+    """Write integer nanoseconds into a ``builtin_interfaces/Time`` in place."""
+    stamp.sec, stamp.nanosec = divmod(int(ns), 1_000_000_000)
+
+
+def _vector(v) -> np.ndarray:
+    return np.array((v.x, v.y, v.z), dtype=float)
+
+
+def imu_input(msg: Imu) -> tuple[int, np.ndarray, np.ndarray]:
+    """Return ``(stamp ns, w, f)`` of an Imu message (input frame)."""
+    return stamp_to_ns(msg.header.stamp), _vector(msg.angular_velocity), _vector(
+        msg.linear_acceleration)
+
+
+def twist_input(msg: Twist) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``(w, v)`` of a Twist message (input frame)."""
+    return _vector(msg.angular), _vector(msg.linear)
+
+
+def twist_stamped_input(msg: TwistStamped) -> tuple[int, np.ndarray, np.ndarray]:
+    """Return ``(stamp ns, w, v)`` of a TwistStamped message (input frame)."""
+    w, v = twist_input(msg.twist)
+    return stamp_to_ns(msg.header.stamp), w, v
+
+
+def input_problem(w: np.ndarray, other: np.ndarray, other_limit: float) -> str | None:
+    """
+    Return why an input is rejected (None when it is fine).
+
+    :param w: the rate (rad/s)
+    :param other: the specific force (m/s^2) or the linear velocity (m/s)
+    :param other_limit: the largest magnitude accepted for ``other``
+    :returns: a short reason, also the diagnostics key of the count
+    """
+    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(other))):
+        return 'not finite'
+    if np.max(np.abs(w)) > MAX_INPUT_RATE or np.max(np.abs(other)) > other_limit:
+        return 'absurd magnitude'
+    return None
+
+
+def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Return ``Rz(yaw) Ry(pitch) Rx(roll)``: the columns are E's axes in the input frame."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+class Mounting:
+    """
+    Input-frame motion to the sensor frame E: rotation, lever arm, twist's specific force.
+
+    It keeps the previous input for the finite differences; :meth:`reset_history` forgets it.
+    """
+
+    def __init__(self, rpy=(0.0, 0.0, 0.0), lever_arm=(0.0, 0.0, 0.0), up_axis: str = '+z',
+                 twist_linear: str = 'gravity', gravity: float = STANDARD_GRAVITY) -> None:
+        rpy = tuple(float(a) for a in rpy)
+        self.rotation = None if rpy == (0.0, 0.0, 0.0) else rpy_matrix(*rpy).T  # v_E = M v_in
+        r = np.array(lever_arm, dtype=float)
+        self.lever_arm = r if np.any(r != 0.0) else None
+        self.gravity = gravity * np.array(UP_AXES[up_axis])
+        self.twist_linear = twist_linear
+        self.reset_history()
+
+    def reset_history(self) -> None:
+        """Forget the previous input (the next difference quotients are zero)."""
+        self._prev_w = None  # (t ns, w) of the previous input, for w'
+        self._prev_v = None  # (t ns, v) of the previous twist, for dv/dt
+
+    def twist_force(self, t_ns: int, w: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Return the specific force (input frame) for a twist input at ``t_ns``."""
+        if self.twist_linear == 'gravity':
+            return self.gravity.copy()
+        a = np.zeros(3)
+        if self._prev_v is not None and t_ns > self._prev_v[0]:
+            a = (v - self._prev_v[1]) / ((t_ns - self._prev_v[0]) * 1e-9)
+        self._prev_v = (t_ns, v)
+        return self.gravity + a + np.cross(w, v)
+
+    def to_sensor(self, t_ns: int, w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``(w, f)`` in E for an accepted input at ``t_ns`` (input frame in)."""
+        if self.lever_arm is not None:
+            r = self.lever_arm
+            w_dot = np.zeros(3)
+            if self._prev_w is not None and t_ns > self._prev_w[0]:
+                w_dot = (w - self._prev_w[1]) / ((t_ns - self._prev_w[0]) * 1e-9)
+            f = f + np.cross(w_dot, r) + np.cross(w, np.cross(w, r))
+        self._prev_w = (t_ns, w)
+        if self.rotation is not None:
+            return self.rotation @ w, self.rotation @ f
+        return w, f
+
+
+class OutputMessages:
+    """
+    The four output messages of a reading, allocated once and refilled for each reading.
+
+    Building fresh messages costs about 130 us a reading in rclpy, refilling about 10 us.
+    Publishing serializes at once, so a filled set may be published and then refilled.
+    """
+
+    def __init__(self) -> None:
+        self.imu = Imu()
+        self.imu.orientation.w = 0.0  # the zero quaternion: not an orientation
+        self.imu.orientation_covariance[0] = -1.0
+        self.imu.angular_velocity_covariance[8] = UNSENSED_VARIANCE
+        self.imu.linear_acceleration_covariance[0] = -1.0
+        self.tilt = Vector3Stamped()
+        self.quadrature = Vector3Stamped()
+        self.rate_error = Vector3Stamped()
+
+    def fill(self, reading: Reading, stamp_ns: int, frame_id: str,
+             rate_variance) -> tuple[Imu, Vector3Stamped, Vector3Stamped, Vector3Stamped]:
+        """
+        Return ``(imu, tilt, quadrature, rate_error)`` holding ``reading``.
+
+        :param stamp_ns: the stamp of all four (the input stamp)
+        :param frame_id: the sensor frame's name
+        :param rate_variance: (rad/s)^2 of the E1 and E2 rates, a number or a pair
+        """
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        rate = reading.rate.tolist()
+        var = np.broadcast_to(np.asarray(rate_variance, dtype=float), (2,)).tolist()
+        imu = self.imu
+        imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nanosec
+        imu.header.frame_id = frame_id
+        imu.angular_velocity.x, imu.angular_velocity.y = rate
+        imu.angular_velocity_covariance[0], imu.angular_velocity_covariance[4] = var
+        error = reading.rate_error.tolist()
+        quadrature = reading.quadrature.tolist()
+        for msg, xyz in ((self.tilt, reading.tilt.tolist()),
+                         (self.quadrature, (*quadrature, 0.0)),
+                         (self.rate_error, (*error, 0.0))):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+            msg.header.frame_id = frame_id
+            msg.vector.x, msg.vector.y, msg.vector.z = xyz
+        return imu, self.tilt, self.quadrature, self.rate_error

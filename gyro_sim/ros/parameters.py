@@ -1,0 +1,102 @@
+"""
+The parameters of ``gyro_node``: declarations with descriptors, and their validation.
+
+Everything is declared up front (ros2/demos ``set_parameters_callback.py``). rclpy enforces
+the types, the numeric ranges and ``read_only``; :func:`problem` checks the rest, both for
+the values the node starts with (a bad one stops the node with one error) and in the node's
+``add_on_set_parameters_callback`` (a bad one is rejected with a reason naming it).
+"""
+
+import math
+from typing import Any
+
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
+from rclpy.node import Node
+
+from gyro_sim.model.simulate import MODELS
+from gyro_sim.ros.conversions import TWIST_LINEAR_MODES, UP_AXES
+
+MAX_LEVER_ARM = 10.0  # m
+
+
+def _range(low: float, high: float) -> list[FloatingPointRange]:
+    return [FloatingPointRange(from_value=low, to_value=high, step=0.0)]
+
+
+_D = ParameterType
+# name: (default, type, description, read_only, floating-point range or None)
+SPECS: dict[str, tuple[Any, int, str, bool, list | None]] = {
+    'config_file': ('default', _D.PARAMETER_STRING,
+                    'device configuration: a YAML path or a shipped name (default, kanso2004)',
+                    True, None),
+    'model': ('slow', _D.PARAMETER_STRING,
+              f'gyroscope model: {", ".join(MODELS)} (slow keeps up in real time)', True, None),
+    'frame_id': ('gyro', _D.PARAMETER_STRING,
+                 'frame_id of the outputs: the sensor frame E (x = E1, y = E2, z = E3)',
+                 False, None),
+    'mounting_rpy': ([0.0, 0.0, 0.0], _D.PARAMETER_DOUBLE_ARRAY,
+                     'roll, pitch, yaw (rad) of E in the input frame: R = Rz Ry Rx, '
+                     'v_E = R^T v_in', False, None),
+    'lever_arm': ([0.0, 0.0, 0.0], _D.PARAMETER_DOUBLE_ARRAY,
+                  'position (m) of the gyro in the input frame; adds w x (w x r) + dw/dt x r '
+                  'to the specific force', False, None),
+    'output_rate': (0.0, _D.PARAMETER_DOUBLE,
+                    'Hz of the outputs (by input stamp); 0 = one output per input', False,
+                    _range(0.0, 100000.0)),
+    'twist_linear': ('gravity', _D.PARAMETER_STRING,
+                     'specific force of twist inputs: gravity (g along up_axis) or '
+                     'differentiate (g up + dv/dt + w x v)', False, None),
+    'up_axis': ('+z', _D.PARAMETER_STRING,
+                f'up axis of the twist input frame for gravity: {", ".join(UP_AXES)}', False,
+                None),
+    'max_gap': (0.01, _D.PARAMETER_DOUBLE,
+                's: an input gap longer than this is integrated through and reported', False,
+                _range(0.0, 3600.0)),
+    'rate_range': (0.0, _D.PARAMETER_DOUBLE,
+                   'rad/s full scale of the sensed rates (over range fault, outputs '
+                   'saturate); 0 = unlimited', False, _range(0.0, 1.0e5)),
+    'rate_stddev': (0.0, _D.PARAMETER_DOUBLE,
+                    'rad/s standard deviation in the gyro/imu covariance; 0 = the model '
+                    'error budget (1 % of each rate read, at least 1e-4 rad/s)', False,
+                    _range(0.0, 1.0e3)),
+}
+
+
+def declare(node: Node) -> None:
+    """Declare every parameter of ``gyro_node`` on ``node`` (overrides apply here)."""
+    node.declare_parameters('', [
+        (name, default, ParameterDescriptor(
+            name=name, type=ptype, description=text, read_only=read_only,
+            floating_point_range=fp_range or []))
+        for name, (default, ptype, text, read_only, fp_range) in SPECS.items()
+    ])
+
+
+def problem(name: str, value: Any) -> str | None:
+    """
+    Return why ``value`` is not acceptable for parameter ``name`` (None when it is).
+
+    Types, numeric ranges and read-only are rclpy's business; this checks the rest.
+    """
+    if name == 'model' and value not in MODELS:
+        return f'model must be one of {", ".join(MODELS)}, got {value!r}'
+    if name == 'frame_id' and not value:
+        return 'frame_id must not be empty'
+    if name == 'twist_linear' and value not in TWIST_LINEAR_MODES:
+        return f'twist_linear must be one of {", ".join(TWIST_LINEAR_MODES)}, got {value!r}'
+    if name == 'up_axis' and value not in UP_AXES:
+        return f'up_axis must be one of {", ".join(UP_AXES)}, got {value!r}'
+    if name in ('mounting_rpy', 'lever_arm'):
+        values = list(value)
+        if len(values) != 3 or not all(math.isfinite(v) for v in values):
+            return f'{name} must be 3 finite numbers, got {values}'
+        if name == 'lever_arm' and math.hypot(*values) > MAX_LEVER_ARM:
+            return f'lever_arm must be within {MAX_LEVER_ARM} m, got {values}'
+    if name == 'config_file' and not value:
+        return 'config_file must not be empty'
+    return None
+
+
+def values(node: Node) -> dict[str, Any]:
+    """Return the current value of every parameter of ``gyro_node``."""
+    return {name: node.get_parameter(name).value for name in SPECS}

@@ -1,0 +1,429 @@
+"""
+gyro_node as a real process over DDS on loopback, against the offline Emulator.
+
+The node runs from the source tree (``python -m gyro_sim.ros.node``) with ``env=ros_env``.
+This pytest process publishes the substrate inputs and subscribes to the outputs through
+rclpy with a private Context (rclpy's ``test_publisher.py``). Inputs go best-effort (the
+node's sensor-data QoS), so one may be lost on the way; the node publishes one output per
+accepted input, stamped with the input stamp, so the output stamps name exactly the input
+sequence the node integrated, and the offline Emulator replays that sequence.
+"""
+
+from contextlib import contextmanager
+import math
+from pathlib import Path
+import queue
+import subprocess
+import sys
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu
+
+from gyro_sim.model.emulator import Emulator
+from gyro_sim.model.params import load_config
+from gyro_sim.ros import conversions
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+EXAMPLE_PARAMS = REPO_ROOT / 'config' / 'node_example.yaml'
+READY_TIMEOUT_S = 120.0  # the first start on a machine compiles the numba kernels
+EXIT_TIMEOUT_S = 10.0
+MATCH_TIMEOUT_S = 20.0
+OUTPUT_TIMEOUT_S = 20.0
+BASE_NS = 1_700_000_000 * 10**9  # epoch-like stamps: the node must keep the drive phase
+PERIOD_NS = 1_000_000  # 1 kHz
+GRAVITY = np.array([0.0, 0.0, conversions.STANDARD_GRAVITY])
+# Stamps advance 1 ms; the test publishes every 2 ms of wall time, so that this process and
+# the node share the two cores of the test machine without input loss (bench/node_latency.py
+# measures the node at 1 kHz and more).
+PACE_S = 2e-3
+SETTLED_S = 0.1  # several rotor time constants 2Q/w_t (15.5 ms for config/default.yaml)
+
+
+class _Lines:
+    """The merged output of a process, read on a thread."""
+
+    def __init__(self, stream) -> None:
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str | None] = queue.Queue()
+        threading.Thread(target=self._read, args=(stream,), daemon=True).start()
+
+    def _read(self, stream) -> None:
+        for line in stream:
+            self._queue.put(line.rstrip('\n'))
+        self._queue.put(None)
+
+    def drain(self) -> list[str]:
+        """Collect the lines already read and return all lines so far."""
+        while True:
+            try:
+                line = self._queue.get_nowait()
+            except queue.Empty:
+                return self.lines
+            if line is None:
+                return self.lines
+            self.lines.append(line)
+
+    def wait_for(self, text: str, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            try:
+                line = self._queue.get(timeout=max(deadline - time.monotonic(), 0.01))
+            except queue.Empty:
+                return False
+            if line is None:
+                return False
+            self.lines.append(line)
+            if text in line:
+                return True
+        return False
+
+
+def _node_command(*ros_args: str) -> list[str]:
+    return [sys.executable, '-m', 'gyro_sim.ros.node', '--ros-args', *ros_args]
+
+
+@contextmanager
+def gyro_node(env: dict[str, str], *ros_args: str):
+    """Run gyro_node until the block ends; yield its output lines once it is ready."""
+    process = subprocess.Popen(_node_command(*ros_args), env=env, cwd=REPO_ROOT,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        output = _Lines(process.stdout)
+        assert output.wait_for('gyro_node ready', READY_TIMEOUT_S), '\n'.join(output.lines)
+        yield output
+        assert process.poll() is None, 'gyro_node died:\n' + '\n'.join(output.lines)
+        process.terminate()
+        assert process.wait(timeout=EXIT_TIMEOUT_S) == 0
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait(timeout=EXIT_TIMEOUT_S)
+
+
+class Harness:
+    """Publishers of the substrate topics and subscribers of the gyro topics."""
+
+    def __init__(self) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('test_gyro_node', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.pubs = {
+            'imu': self.node.create_publisher(Imu, 'substrate/imu', qos_profile_sensor_data),
+            'twist': self.node.create_publisher(Twist, 'substrate/twist',
+                                                qos_profile_sensor_data),
+            'twist_stamped': self.node.create_publisher(
+                TwistStamped, 'substrate/twist_stamped', qos_profile_sensor_data),
+        }
+        self.imu: list[Imu] = []
+        self.vectors: dict[str, dict[int, Vector3Stamped]] = {}
+        self.diagnostics: list[dict[str, str]] = []
+        reliable = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+        self.subs = [self.node.create_subscription(Imu, 'gyro/imu', self.imu.append, reliable)]
+        for name in ('tilt', 'quadrature', 'rate_error'):
+            store = self.vectors.setdefault(name, {})
+            self.subs.append(self.node.create_subscription(
+                Vector3Stamped, f'gyro/{name}',
+                lambda m, s=store: s.__setitem__(conversions.stamp_to_ns(m.header.stamp), m),
+                reliable))
+        self.subs.append(self.node.create_subscription(
+            DiagnosticArray, '/diagnostics', self._on_diagnostics, 10))
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == 'gyro_node: emulator':
+                values = {kv.key: kv.value for kv in status.values}
+                values['level'] = int.from_bytes(status.level, 'little') if isinstance(
+                    status.level, bytes) else int(status.level)
+                values['message'] = status.message
+                self.diagnostics.append(values)
+
+    def spin_until(self, predicate, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > deadline:
+                return False
+            self.executor.spin_once(timeout_sec=0.01)
+        return True
+
+    def wait_matched(self, topic: str) -> None:
+        assert self.spin_until(
+            lambda: self.pubs[topic].get_subscription_count() > 0
+            and all(s.get_publisher_count() > 0 for s in self.subs), MATCH_TIMEOUT_S)
+        self.spin_until(lambda: False, 0.3)  # let both ends finish matching
+
+    def publish(self, topic: str, messages: list, period_s: float | None = PACE_S) -> None:
+        """Publish paced at ``period_s`` (None: as fast as possible), spinning in between."""
+        start = time.monotonic()
+        for index, msg in enumerate(messages):
+            if period_s is not None:
+                due = start + index * period_s
+                while (now := time.monotonic()) < due:
+                    self.executor.spin_once(timeout_sec=due - now)
+            self.pubs[topic].publish(msg)
+        self.executor.spin_once(timeout_sec=0)
+
+    def wait_for_stamp(self, stamp_ns: int) -> None:
+        """Spin until the output of ``stamp_ns`` arrived, then a little longer."""
+        assert self.spin_until(lambda: any(
+            conversions.stamp_to_ns(m.header.stamp) >= stamp_ns for m in self.imu),
+            OUTPUT_TIMEOUT_S), f'no output up to {stamp_ns}; got {len(self.imu)}'
+        self.spin_until(lambda: False, 0.2)
+
+    def wait_diagnostics(self, predicate) -> dict[str, str]:
+        assert self.spin_until(lambda: self.diagnostics and predicate(self.diagnostics[-1]),
+                               OUTPUT_TIMEOUT_S), self.diagnostics[-1:]
+        return self.diagnostics[-1]
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def harness():
+    h = Harness()
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+def imu_msg(stamp_ns: int, w, f=GRAVITY, frame_id: str = 'substrate') -> Imu:
+    msg = Imu()
+    conversions.ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, w)
+    (msg.linear_acceleration.x, msg.linear_acceleration.y,
+     msg.linear_acceleration.z) = map(float, f)
+    return msg
+
+
+def twist_stamped_msg(stamp_ns: int, w) -> TwistStamped:
+    msg = TwistStamped()
+    conversions.ns_to_stamp(stamp_ns, msg.header.stamp)
+    msg.header.frame_id = 'substrate'
+    msg.twist.angular.x, msg.twist.angular.y, msg.twist.angular.z = map(float, w)
+    return msg
+
+
+def step_inputs(n1: int = 150, n2: int = 150) -> list[tuple[int, np.ndarray, np.ndarray]]:
+    """5 rad/s about E1 for n1 samples at 1 kHz, then 2 rad/s about E2 added."""
+    rows = []
+    for k in range(n1 + n2):
+        w = np.array([5.0, 0.0, 0.0]) if k < n1 else np.array([5.0, 2.0, 0.0])
+        rows.append((BASE_NS + k * PERIOD_NS, w, GRAVITY))
+    return rows
+
+
+def outputs(h: Harness) -> tuple[np.ndarray, np.ndarray]:
+    """Return the output stamps (ns) and E1, E2 rates, in arrival order."""
+    stamps = np.array([conversions.stamp_to_ns(m.header.stamp) for m in h.imu], dtype=np.int64)
+    rates = np.array([(m.angular_velocity.x, m.angular_velocity.y) for m in h.imu])
+    return stamps, rates
+
+
+def offline(inputs, stamps, mounting: conversions.Mounting | None = None):
+    """Replay the inputs whose stamps are in ``stamps`` through the Emulator."""
+    by_stamp = {ns: (w, f) for ns, w, f in inputs}
+    emulator = Emulator(load_config('default'), 'slow')
+    readings = []
+    for ns in stamps:
+        w, f = by_stamp[int(ns)]
+        if mounting is not None:
+            w, f = mounting.to_sensor(int(ns), w, f)
+        readings.append(emulator.update((int(ns) - int(stamps[0])) * 1e-9, w, f))
+    return readings
+
+
+def check_against_offline(h: Harness, inputs, mounting=None,
+                          min_outputs: int | None = None) -> tuple[np.ndarray, list]:
+    stamps, rates = outputs(h)
+    if min_outputs is None:
+        min_outputs = int(0.8 * len(inputs))  # best-effort inputs: a few may be lost
+    assert len(stamps) >= min_outputs, f'only {len(stamps)} of {len(inputs)} outputs'
+    assert np.all(np.diff(stamps) > 0)
+    assert set(stamps.tolist()) <= {ns for ns, _, _ in inputs}
+    readings = offline(inputs, stamps, mounting)
+    expected = np.array([r.rate for r in readings])
+    np.testing.assert_allclose(rates, expected, rtol=1e-9, atol=1e-12)
+    return stamps, readings
+
+
+def test_imu_constant_rate_then_step_matches_the_offline_emulator(harness, ros_env):
+    inputs = step_inputs()
+    with gyro_node(ros_env, '--params-file', str(EXAMPLE_PARAMS)) as output:
+        assert any('frame_id gyro_link' in line for line in output.lines)
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in inputs])
+        harness.wait_for_stamp(inputs[-1][0])
+    stamps, readings = check_against_offline(harness, inputs)
+    t = (stamps - stamps[0]) * 1e-9
+    rates = outputs(harness)[1]
+    settled = (t >= SETTLED_S) & (stamps < inputs[150][0])
+    assert settled.any()
+    np.testing.assert_allclose(rates[settled, 0], 5.0, rtol=0.01)
+    assert abs(rates[-1, 1] - 2.0) < 0.02, 'E2 settles on the step'
+    assert {m.header.frame_id for m in harness.imu} == {'gyro_link'}
+    # REP 145: no orientation, no linear acceleration, E3 not sensed
+    last = harness.imu[-1]
+    assert last.orientation_covariance[0] == -1.0
+    assert last.linear_acceleration_covariance[0] == -1.0
+    assert last.angular_velocity_covariance[8] == conversions.UNSENSED_VARIANCE
+    assert last.angular_velocity_covariance[0] > 0.0
+    # the vector topics carry the same readings
+    ns = int(stamps[-1])
+    assert harness.spin_until(lambda: all(ns in v for v in harness.vectors.values()), 5.0)
+    reading = readings[-1]
+    for name, expected in (('tilt', reading.tilt),
+                           ('quadrature', (*reading.quadrature, 0.0)),
+                           ('rate_error', (*reading.rate_error, 0.0))):
+        v = harness.vectors[name][ns].vector
+        np.testing.assert_allclose((v.x, v.y, v.z), expected, rtol=1e-9, atol=1e-15)
+
+
+def test_twist_stamped_matches_the_offline_emulator(harness, ros_env):
+    inputs = step_inputs(120, 80)
+    with gyro_node(ros_env):
+        harness.wait_matched('twist_stamped')
+        harness.publish('twist_stamped', [twist_stamped_msg(ns, w) for ns, w, _ in inputs])
+        harness.wait_for_stamp(inputs[-1][0])
+    stamps, _ = check_against_offline(harness, inputs)
+    rates = outputs(harness)[1]
+    t = (stamps - stamps[0]) * 1e-9
+    np.testing.assert_allclose(rates[(t >= SETTLED_S) & (t < 0.12), 0], 5.0, rtol=0.01)
+
+
+def test_mounting_yaw_90_degrees_swaps_the_sensed_axes(harness, ros_env):
+    yaw = math.pi / 2
+    inputs = [(BASE_NS + k * PERIOD_NS, np.array([5.0, 0.0, 0.0]), GRAVITY) for k in range(150)]
+    with gyro_node(ros_env, '-p', f'mounting_rpy:=[0.0, 0.0, {yaw!r}]'):
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in inputs])
+        harness.wait_for_stamp(inputs[-1][0])
+    check_against_offline(harness, inputs, conversions.Mounting(rpy=(0.0, 0.0, yaw)))
+    stamps, rates = outputs(harness)
+    settled = (stamps - stamps[0]) * 1e-9 >= SETTLED_S
+    # E1 is the input's +y, E2 its -x: 5 rad/s about input x reads -5 on E2
+    np.testing.assert_allclose(rates[settled, 1], -5.0, rtol=0.01)
+    assert np.all(np.abs(rates[settled, 0]) < 0.05)
+
+
+def _set_parameter(h: Harness, name: str, value: str):
+    client = h.node.create_client(SetParameters, '/gyro_node/set_parameters')
+    try:
+        assert client.wait_for_service(timeout_sec=MATCH_TIMEOUT_S)
+        request = SetParameters.Request(parameters=[ParameterMsg(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING,
+                                            string_value=value))])
+        future = client.call_async(request)
+        assert h.spin_until(future.done, OUTPUT_TIMEOUT_S)
+        return future.result().results[0]
+    finally:
+        h.node.destroy_client(client)
+
+
+def test_twist_uses_receive_time_and_parameters_change_at_run_time(harness, ros_env):
+    with gyro_node(ros_env):
+        bad = _set_parameter(harness, 'twist_linear', 'sideways')
+        assert not bad.successful and 'twist_linear' in bad.reason
+        read_only = _set_parameter(harness, 'model', 'full')
+        assert not read_only.successful
+        assert _set_parameter(harness, 'frame_id', 'gyro_two').successful
+        harness.wait_matched('twist')
+        twist = Twist()
+        twist.angular.x = 5.0
+        harness.publish('twist', [twist] * 200)
+        assert harness.spin_until(lambda: len(harness.imu) >= 150, OUTPUT_TIMEOUT_S)
+        harness.spin_until(lambda: False, 0.3)
+    stamps, rates = outputs(harness)
+    assert {m.header.frame_id for m in harness.imu} == {'gyro_two'}
+    # receive-time stamps: the same inputs at those times, offline; physics-level tolerance
+    inputs = [(int(ns), np.array([5.0, 0.0, 0.0]), GRAVITY) for ns in stamps]
+    expected = np.array([r.rate for r in offline(inputs, stamps)])
+    np.testing.assert_allclose(rates, expected, rtol=1e-6, atol=1e-6)
+    settled = (stamps - stamps[0]) * 1e-9 >= SETTLED_S
+    assert settled.any()
+    np.testing.assert_allclose(rates[settled, 0], 5.0, rtol=0.01)
+
+
+def test_bad_inputs_are_rejected_counted_and_leave_the_state_alone(harness, ros_env):
+    good = [(BASE_NS + k * PERIOD_NS, np.array([5.0, 0.0, 0.0]), GRAVITY) for k in range(60)]
+    half = PERIOD_NS // 2
+    t_bad = good[-1][0]
+    bad = [
+        imu_msg(t_bad + half, [math.nan, 0.0, 0.0]),
+        imu_msg(t_bad + half, [5.0, 0.0, 0.0], [0.0, math.inf, 9.8]),
+        imu_msg(t_bad + half, [1.0e6, 0.0, 0.0]),
+        imu_msg(t_bad + half, [5.0, 0.0, 0.0], frame_id=''),
+        imu_msg(good[10][0], [5.0, 0.0, 0.0]),  # backwards
+        imu_msg(t_bad, [5.0, 0.0, 0.0]),  # repeated
+    ]
+    start = t_bad + PERIOD_NS
+    burst = [(start + k * PERIOD_NS // 10, np.array([5.0, 0.0, 0.0]), GRAVITY)
+             for k in range(100)]
+    start = burst[-1][0] + PERIOD_NS
+    after = [(start + k * PERIOD_NS, np.array([5.0, 1.0, 0.0]), GRAVITY) for k in range(100)]
+    with gyro_node(ros_env) as output:
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in good])
+        harness.wait_for_stamp(good[-1][0])
+        harness.publish('imu', bad, period_s=2e-3)
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in burst], period_s=None)
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in after])
+        harness.wait_for_stamp(after[-1][0])
+        diag = harness.wait_diagnostics(lambda d: d.get('rejected stamp not increasing') == '2')
+        assert any('rejected an input on substrate/imu' in line for line in output.drain())
+    assert diag['rejected not finite'] == '2'
+    assert diag['rejected absurd magnitude'] == '1'
+    assert diag['rejected empty frame_id'] == '1'
+    assert int(diag['inputs imu']) >= len(good) + len(bad) + len(after)
+    assert diag['level'] == 1 and diag['model'] == 'slow'  # WARN: inputs were rejected
+    # the burst outruns the node's sensor-data queue (depth 5): most of it may be lost
+    stamps, readings = check_against_offline(harness, good + burst + after,
+                                             min_outputs=int(0.8 * (len(good) + len(after))))
+    assert stamps[-1] == after[-1][0]
+    assert abs(readings[-1].rate[1] - 1.0) < 0.01
+
+
+def test_over_range_is_a_fault_outputs_saturate_and_diagnostics_go_error(harness, ros_env):
+    inputs = [(BASE_NS + k * PERIOD_NS, np.array([5.0, 0.0, 0.0]), GRAVITY) for k in range(120)]
+    with gyro_node(ros_env, '-p', 'rate_range:=3.0'):
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in inputs])
+        harness.wait_for_stamp(inputs[-1][0])
+        diag = harness.wait_diagnostics(lambda d: d['faults active'] != 'none')
+    assert diag['level'] == 2 and 'over range' in diag['faults active']
+    assert int(diag['fault events over range']) >= 1
+    assert outputs(harness)[1][-1, 0] == 3.0
+
+
+@pytest.mark.parametrize('arg, name', [
+    ('model:=bogus', 'model'),
+    ('twist_linear:=sideways', 'twist_linear'),
+    ('output_rate:=-1.0', 'output_rate'),
+    ('config_file:=no_such_config', 'config_file'),
+    ('up_axis:=up', 'up_axis'),
+])
+def test_a_bad_parameter_at_start_is_one_clear_error_and_a_nonzero_exit(ros_env, arg, name):
+    result = subprocess.run(_node_command('-p', arg), env=ros_env, cwd=REPO_ROOT,
+                            capture_output=True, text=True, timeout=READY_TIMEOUT_S)
+    assert result.returncode != 0
+    errors = [line for line in result.stderr.splitlines() if 'ERROR' in line]
+    assert len(errors) == 1, result.stderr
+    assert 'cannot start' in errors[0] and name in errors[0]
+    assert 'Traceback' not in result.stderr

@@ -118,7 +118,7 @@ def test_a_bad_scenario_exits_2_with_one_line_naming_the_key(tmp_path, capsys, c
 
 
 @pytest.mark.parametrize(('out', 'message'), [
-    ('run.mcap', 'MCAP output comes with the recording issue (#5); use .csv'),
+    ('missing/run.mcap', 'does not exist'),
     ('run.txt', "unknown output format '.txt'"),
     ('missing/run.csv', 'does not exist'),
 ])

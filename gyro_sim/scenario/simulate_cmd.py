@@ -54,18 +54,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--model', choices=simulate.MODELS, default='slow',
                         help='fidelity level (default: %(default)s)')
     parser.add_argument('--out', type=Path, metavar='FILE',
-                        help='write the samples to FILE (.csv; the amplitude and rate columns '
-                             'read nan during the first drive period for full and cubic)')
+                        help='write the samples to FILE: .csv (the amplitude and rate columns '
+                             'read nan during the first drive period for full and cubic) or '
+                             '.mcap (a recording of what gyro_node publishes for these inputs)')
 
 
 def _check_out(path: Path | None) -> None:
     if path is None:
         return
-    if path.suffix == '.mcap':
-        raise GyroSimError('MCAP output comes with the recording issue (#5); use .csv')
-    if path.suffix != '.csv':
+    if path.suffix not in ('.csv', '.mcap'):
         raise GyroSimError(f'--out {path}: unknown output format {path.suffix or "(none)"!r}; '
-                           'use .csv')
+                           'use .csv or .mcap')
     if not path.parent.is_dir():
         raise GyroSimError(f'--out {path}: directory {path.parent} does not exist')
 
@@ -160,6 +159,45 @@ def _drive_text(config: Config) -> str:
             f'({tuning})')
 
 
+def reading_table(readings: list) -> np.ndarray:
+    """
+    Arrange the node's readings as the rows of the CSV (the columns of :data:`COLUMNS`).
+
+    :param readings: ``gyro_sim.model.emulator.Reading`` objects, one per output
+    :returns: an array of shape (readings, 13)
+    """
+    return np.array([[r.t, *r.tilt, r.in_phase[0], r.quadrature[0], r.in_phase[1],
+                      r.quadrature[1], *r.rate, *r.true_rate] for r in readings])
+
+
+def _record(args: argparse.Namespace, config: Config, scenario) -> np.ndarray:
+    # What gyro_node publishes for the scenario's samples, as a recording (ROS loaded here).
+    from gyro_sim.bag import offline
+
+    if config.drive.amplitude == 0:
+        raise GyroSimError(f'--out {args.out}: the drive is off; gyro_node (and so a '
+                           'recording) needs it on')
+    params = offline.default_parameters()
+    params['model'] = args.model
+    params['config_file'] = args.config
+    node = offline.OfflineNode(config, params, initial=scenario.initial)
+    times = np.arange(scenario.rows) / scenario.sample_rate
+    times_ns = np.round(times * 1e9).astype(np.int64)
+    recorded_by = (f'gyro-sim simulate {args.scenario} --config {args.config} '
+                   f'--model {args.model}')
+    try:
+        writer = offline.open_recording(args.out, config, params, scenario.initial,
+                                        recorded_by)
+    except OSError as error:
+        raise GyroSimError(f'--out {args.out}: cannot write ({error.strerror or error})'
+                           ) from None
+    with writer, Progress('simulate') as progress:
+        readings = offline.record_samples(
+            writer, node, times_ns, scenario.inputs.angular_velocity(times),
+            scenario.inputs.specific_force(times), progress)
+    return reading_table(readings)
+
+
 def run(args: argparse.Namespace) -> int:
     """
     Simulate the scenario, write the CSV if asked, print the summary.
@@ -178,13 +216,17 @@ def run(args: argparse.Namespace) -> int:
         # timing of the run is its own.
         slow.slow_flow(config, 'floquet')
     ready = time.perf_counter()
-    with Progress('simulate') as progress:
-        result = simulate.run(config, scenario.inputs, scenario.duration, scenario.sample_rate,
-                              model=args.model, initial=scenario.initial, progress=progress)
+    if args.out is not None and args.out.suffix == '.mcap':
+        table = _record(args, config, scenario)
+    else:
+        with Progress('simulate') as progress:
+            result = simulate.run(config, scenario.inputs, scenario.duration,
+                                  scenario.sample_rate, model=args.model,
+                                  initial=scenario.initial, progress=progress)
+        table = output_table(result, gains)
+        if args.out is not None:
+            write_csv(args.out, table)
     wall = time.perf_counter() - ready
-    table = output_table(result, gains)
-    if args.out is not None:
-        write_csv(args.out, table)
 
     print(f'model: {MODEL_NAMES[args.model]}')
     print(f'config: {config.source}')

@@ -1,0 +1,173 @@
+"""
+What ``gyro_node`` does with each input message, without ROS transport: the offline node.
+
+:class:`OfflineNode` applies the node's rules to ``sensor_msgs/Imu`` inputs in the order
+given (the rejections, the mounting, the time origin at the first accepted stamp, the output
+decimation, the covariances) and returns the output messages the node would publish, built
+by the node's own conversions. ``gyro-sim simulate --out run.mcap`` and ``gyro-sim replay``
+both run it, which is why a replay of a recording made with the same configuration
+reproduces the recorded outputs bit for bit.
+"""
+
+from collections import Counter
+from collections.abc import Callable
+import math
+from typing import Any
+
+import numpy as np
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu
+import yaml
+
+from gyro_sim import __version__
+from gyro_sim.bag import topics
+from gyro_sim.bag.writer import BagWriter
+from gyro_sim.model.emulator import Emulator, Reading
+from gyro_sim.model.params import Config
+from gyro_sim.ros import conversions, parameters
+from gyro_sim.ros.node import MIN_RATE_STDDEV, MODEL_RELATIVE_ERROR, OUTPUT_QOS
+
+INPUT_FRAME = 'base_link'  # frame_id of the substrate inputs offline recordings write
+
+
+def default_parameters() -> dict[str, Any]:
+    """Return the node's parameters at their defaults."""
+    return {name: spec[0] for name, spec in parameters.SPECS.items()}
+
+
+def rate_variance(params: dict[str, Any], reading: Reading):
+    """Return the gyro/imu rate variance(s) the node publishes for ``reading``."""
+    stddev = params['rate_stddev']
+    if stddev > 0:
+        return stddev * stddev
+    return np.maximum(MODEL_RELATIVE_ERROR * np.abs(reading.rate), MIN_RATE_STDDEV) ** 2
+
+
+class OfflineNode:
+    """The node's processing of Imu inputs; see the module docstring."""
+
+    def __init__(self, config: Config, params: dict[str, Any],
+                 initial: np.ndarray | None = None) -> None:
+        self.params = params
+        self.emulator = Emulator(config, params['model'],
+                                 rate_range=params['rate_range'] or math.inf, initial=initial)
+        self.mounting = conversions.Mounting(params['mounting_rpy'], params['lever_arm'],
+                                             params['up_axis'], params['twist_linear'])
+        self._messages = conversions.OutputMessages()
+        rate = params['output_rate']
+        self._out_period_ns = round(1e9 / rate) if rate > 0 else 0
+        self._t0_ns: int | None = None
+        self._last_ns: int | None = None
+        self._last_out_ns: int | None = None
+        self.rejected: Counter[str] = Counter()
+        self.last_reading: Reading | None = None
+
+    def imu(self, msg: Imu) -> tuple | None:
+        """
+        Process one Imu input.
+
+        :returns: ``(imu, tilt, quadrature, rate_error)`` messages to publish (refilled on the
+            next call: serialize them first), or None when the input is rejected or decimated
+        """
+        t_ns, w, f = conversions.imu_input(msg)
+        reason = conversions.input_problem(w, f, conversions.MAX_INPUT_FORCE)
+        if reason is None and msg.header.frame_id == '':
+            reason = 'empty frame_id'
+        if reason is None and self._last_ns is not None and t_ns <= self._last_ns:
+            reason = 'stamp not increasing'
+        if reason:
+            self.rejected[reason] += 1
+            return None
+        w_e, f_e = self.mounting.to_sensor(t_ns, w, f)
+        if self._t0_ns is None:
+            self._t0_ns = t_ns
+        reading = self.emulator.update((t_ns - self._t0_ns) * 1e-9, w_e, f_e)
+        self._last_ns = t_ns
+        self.last_reading = reading
+        if (self._out_period_ns and self._last_out_ns is not None
+                and t_ns - self._last_out_ns < self._out_period_ns):
+            return None
+        self._last_out_ns = t_ns
+        return self._messages.fill(reading, t_ns, self.params['frame_id'],
+                                   rate_variance(self.params, reading))
+
+
+def open_recording(path, config: Config, params: dict[str, Any], initial: np.ndarray,
+                   recorded_by: str) -> BagWriter:
+    """
+    Start a recording: the metadata records that let it re-run, and the node's topics.
+
+    :param path: the ``.mcap`` file to write
+    :param config: the configuration simulated (drive included)
+    :param params: the node's parameters
+    :param initial: the SI initial state (alpha, alpha_rate, beta, beta_rate, z, z_rate)
+    :param recorded_by: what made the recording (e.g. the command line)
+    :returns: the open writer
+    """
+    writer = BagWriter(path)
+    try:
+        writer.add_metadata(topics.PARAMETERS_RECORD, {
+            name: yaml.safe_dump(value, default_flow_style=True).strip()
+            for name, value in params.items()})
+        writer.add_metadata(topics.CONFIG_RECORD, {
+            'config': yaml.safe_dump(config.to_dict(), sort_keys=False),
+            'source': config.source,
+            'initial': yaml.safe_dump([float(x) for x in initial],
+                                      default_flow_style=True).strip(),
+            'gyro_sim_version': __version__,
+            'recorded_by': recorded_by,
+        })
+        for topic, type_name in topics.INPUT_TOPICS.items():
+            writer.add_topic(topic, type_name, qos_profile_sensor_data)
+        for topic, type_name in topics.OUTPUT_TOPICS.items():
+            writer.add_topic(topic, type_name, OUTPUT_QOS)
+    except BaseException:
+        writer.close()
+        raise
+    return writer
+
+
+def write_outputs(writer: BagWriter, outputs: tuple, log_time: int) -> None:
+    """Write the four output messages of one reading, published at their header stamp."""
+    stamp = conversions.stamp_to_ns(outputs[0].header.stamp)
+    for topic, msg in zip(topics.OUTPUT_TOPICS, outputs):
+        writer.write(topic, msg, log_time, stamp)
+
+
+def input_message(t_ns: int, w: np.ndarray, f: np.ndarray, frame_id: str = INPUT_FRAME) -> Imu:
+    """Return the substrate Imu input at ``t_ns``: rate and specific force, no orientation."""
+    msg = Imu()
+    conversions.ns_to_stamp(t_ns, msg.header.stamp)
+    msg.header.frame_id = frame_id
+    msg.orientation_covariance[0] = -1.0
+    msg.angular_velocity.x, msg.angular_velocity.y, msg.angular_velocity.z = map(float, w)
+    (msg.linear_acceleration.x, msg.linear_acceleration.y,
+     msg.linear_acceleration.z) = map(float, f)
+    return msg
+
+
+def record_samples(writer: BagWriter, node: OfflineNode, times_ns: np.ndarray,
+                   rates: np.ndarray, forces: np.ndarray,
+                   progress: Callable[[float], None] | None = None) -> list[Reading]:
+    """
+    Record Imu inputs and the node's outputs for them, received at their stamps.
+
+    :param times_ns: the input stamps (integer ns, increasing)
+    :param rates: (n, 3) rad/s, input frame
+    :param forces: (n, 3) m/s^2, input frame
+    :param progress: called with the fraction done
+    :returns: the reading of each accepted input
+    """
+    readings = []
+    n = len(times_ns)
+    for k in range(n):
+        t_ns = int(times_ns[k])
+        msg = input_message(t_ns, rates[k], forces[k])
+        writer.write(topics.INPUT_IMU, msg, t_ns, t_ns)
+        outputs = node.imu(msg)
+        if outputs is not None:
+            write_outputs(writer, outputs, t_ns)
+            readings.append(node.last_reading)
+        if progress is not None and k % 256 == 0:
+            progress(k / n)
+    return readings

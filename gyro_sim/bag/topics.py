@@ -1,0 +1,25 @@
+"""
+The topics of a gyro_sim recording: the node's inputs and outputs, fully qualified, with types.
+
+The names are those ``gyro_node`` uses in the root namespace (rosbag2 records the resolved
+names). ``/diagnostics`` is not recorded: it reports wall-clock latencies, not the model.
+"""
+
+IMU_TYPE = 'sensor_msgs/msg/Imu'
+VECTOR3_STAMPED_TYPE = 'geometry_msgs/msg/Vector3Stamped'
+
+INPUT_IMU = '/substrate/imu'
+#: Inputs replay understands: topic -> message type.
+INPUT_TOPICS: dict[str, str] = {INPUT_IMU: IMU_TYPE}
+#: Outputs in the order of ``OutputMessages.fill``: topic -> message type.
+OUTPUT_TOPICS: dict[str, str] = {
+    '/gyro/imu': IMU_TYPE,
+    '/gyro/tilt': VECTOR3_STAMPED_TYPE,
+    '/gyro/quadrature': VECTOR3_STAMPED_TYPE,
+    '/gyro/rate_error': VECTOR3_STAMPED_TYPE,
+}
+ALL_TOPICS: dict[str, str] = {**INPUT_TOPICS, **OUTPUT_TOPICS}
+
+#: Names of the MCAP metadata records a recording carries.
+PARAMETERS_RECORD = 'gyro_sim/parameters'
+CONFIG_RECORD = 'gyro_sim/config'

@@ -27,7 +27,7 @@ import numpy as np
 from gyro_sim.model import electronics, integrate, slow
 from gyro_sim.model.inputs import linear_segment
 from gyro_sim.model.params import Config
-from gyro_sim.model.simulate import MODELS, reconstruct, SLOW_MAX_STEP_PERIODS
+from gyro_sim.model.simulate import MODELS, SLOW_MAX_STEP_PERIODS
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,7 @@ class Emulator:
             self._slow = slow.SlowStepper(config, max_step_periods=SLOW_MAX_STEP_PERIODS)
         self._last = None  # (t, w, f) of the previous sample
         self._slopes = (np.zeros(3), np.zeros(3))  # input slopes over the last interval
+        self._tilts = np.empty(4)
         self._t0 = 0.0
         self._x = None
 
@@ -95,7 +96,7 @@ class Emulator:
             self._slopes = (w - w_prev) / dt, (f - f_prev) / dt
             seg = linear_segment(self._sc, t_prev - self._t0, w_prev, self._slopes[0],
                                  f_prev, self._slopes[1])
-            self._advance(seg, self._sc.tau(t_prev - self._t0), self._sc.tau(t - self._t0))
+            self._advance(seg, seg[0], self._sc.w_t * (t - self._t0))
         self._last = (t, w, f)
         return self._reading(t, w, f)
 
@@ -133,17 +134,19 @@ class Emulator:
     def _reading(self, t: float, w: np.ndarray, f: np.ndarray) -> Reading:
         x = self._x
         if self.model == 'slow':
-            tau = np.array([self._sc.tau(t - self._t0)])
             # quasi-static tilts from the slope of the interval just integrated (causal)
             seg = linear_segment(self._sc, t - self._t0, w, self._slopes[0], f, self._slopes[1])
-            tilts = reconstruct(self._c, x[None, :4], tau, seg[None, :], tau)[0]
-            alpha, beta, zeta = tilts[0], tilts[2], x[4]
+            slow.tilt_signals(self._c, x, seg[0], seg, self._tilts)
+            alpha, beta, zeta = self._tilts[0], self._tilts[2], x[4]
             z_alpha, z_beta = complex(x[0], x[1]), complex(x[2], x[3])
         else:
             alpha, beta, zeta = x[0], x[2], x[4]
             z_alpha, z_beta = self._z
-        ip, quad = self.gains.project(np.array([z_beta]), np.array([z_alpha]))
-        rate = self.gains.rates(ip)[0]
+        # Gains.project and Gains.rates on scalars (the array forms cost more than the model)
+        g1, g2 = self.gains.g1, self.gains.g2
+        p1 = z_beta * g1.conjugate() / abs(g1)
+        p2 = z_alpha * g2.conjugate() / abs(g2)
+        rate = [p1.real / abs(g1), p2.real / abs(g2)]
         faults = []
         rim = math.hypot(alpha, beta)
         if abs(zeta) + rim >= self._contact:
@@ -151,9 +154,10 @@ class Emulator:
             scale = max(self._contact - abs(zeta), 0.0) / rim if rim > 0 else 0.0
             alpha, beta = alpha * min(scale, 1.0), beta * min(scale, 1.0)
             zeta = math.copysign(min(abs(zeta), self._contact), zeta)
-        if np.any(np.abs(rate) > self.rate_range):
+        if max(abs(rate[0]), abs(rate[1])) > self.rate_range:
             faults.append('over range')
-        rate = np.clip(rate, -self.rate_range, self.rate_range)
-        return Reading(t=t, rate=rate, in_phase=ip[0], quadrature=quad[0],
+            rate = [min(max(r, -self.rate_range), self.rate_range) for r in rate]
+        return Reading(t=t, rate=np.array(rate), in_phase=np.array([p1.real, p2.real]),
+                       quadrature=np.array([p1.imag, p2.imag]),
                        tilt=np.array([alpha, beta, zeta * self.config.device.radius]),
                        true_rate=w.copy(), faults=tuple(faults))

@@ -107,8 +107,10 @@ def linear_segment(scaling: Scaling, t: float, w, w_dot, f, f_dot) -> np.ndarray
     Returns ``[tau0, om(3), om_dot(3), f3, f3_dot]``; the one conversion every caller uses, so
     that offline runs and the live emulator build bit-identical segments.
     """
-    om = scaling.rate(w)
-    om_dot = scaling.rate_dot(w_dot)
-    f3 = scaling.force(f)[2]
-    f3_dot = scaling.force(f_dot)[2] / scaling.w_t
-    return np.array([scaling.tau(t), *om, *om_dot, f3, f3_dot])
+    # Plain float arithmetic: the same operations as Scaling's conversions, without their
+    # array overhead (this runs once per input sample in the node).
+    w_t = scaling.w_t
+    force = scaling.radius * w_t**2
+    return np.array([w_t * t, w[0] / w_t, w[1] / w_t, w[2] / w_t, w_dot[0] / w_t**2,
+                     w_dot[1] / w_t**2, w_dot[2] / w_t**2, f[2] / force,
+                     f_dot[2] / force / w_t])

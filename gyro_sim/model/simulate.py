@@ -98,24 +98,6 @@ def _run_fast(config, model, tau_edges, segs, tau, x0, progress):
     return states[at], z1, z2
 
 
-def reconstruct(c, s: np.ndarray, tau: np.ndarray, segs: np.ndarray, tau_edges: np.ndarray):
-    """Fast tilts (n x 4: alpha, alpha', beta, beta') from slow states (n x 4) at ``tau``."""
-    th = c.nu * tau
-    cs, sn = np.cos(th), np.sin(th)
-    i = np.clip(np.searchsorted(tau_edges, tau, side='right') - 1, 0, len(segs) - 1)
-    seg = segs[i]
-    om = seg[:, 1:4] + seg[:, 4:7] * (tau - seg[:, 0])[:, None]
-    h = c.j - 1.0
-    alpha_qs = -(seg[:, 4] + h * om[:, 1] * om[:, 2])
-    beta_qs = -(seg[:, 5] - h * om[:, 0] * om[:, 2])
-    out = np.empty((len(tau), 4))
-    out[:, 0] = s[:, 0] * cs + s[:, 1] * sn + alpha_qs
-    out[:, 1] = c.nu * (-s[:, 0] * sn + s[:, 1] * cs)
-    out[:, 2] = s[:, 2] * cs + s[:, 3] * sn + beta_qs
-    out[:, 3] = c.nu * (-s[:, 2] * sn + s[:, 3] * cs)
-    return out
-
-
 def _run_slow(config, order, tau_edges, segs, tau, x0, progress):
     c = config.coeffs
     stepper = slow.SlowStepper(config, order, SLOW_MAX_STEP_PERIODS)
@@ -133,7 +115,9 @@ def _run_slow(config, order, tau_edges, segs, tau, x0, progress):
         out[i] = x
         if progress is not None and i % report == 0:
             progress(i / (len(tau) - 1))
-    tilts = reconstruct(c, out[:, :4], tau, segs, tau_edges)
+    seg_index = np.clip(np.searchsorted(tau_edges, tau, side='right') - 1, 0, len(segs) - 1)
+    tilts = np.empty((len(tau), 4))
+    slow.reconstruct(c, np.ascontiguousarray(out[:, :4]), tau, segs, seg_index, tilts)
     state = np.column_stack([tilts, out[:, 4:]])
     z2 = out[:, 0] + 1j * out[:, 1]
     z1 = out[:, 2] + 1j * out[:, 3]

@@ -374,6 +374,31 @@ def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step, mats, vecs):
     return x
 
 
+@jit
+def tilt_signals(c, s, tau, seg, out):
+    """
+    Reconstruct the fast tilts ``(alpha, alpha', beta, beta')`` from slow state ``s`` at ``tau``.
+
+    Leading-order harmonic of the drive plus the quasi-static tilts of the input segment.
+    """
+    th = c.nu * tau
+    cs, sn = math.cos(th), math.sin(th)
+    dt = tau - seg[0]
+    o1, o2, o3 = seg[1] + seg[4] * dt, seg[2] + seg[5] * dt, seg[3] + seg[6] * dt
+    h = c.j - 1.0
+    out[0] = s[0] * cs + s[1] * sn - (seg[4] + h * o2 * o3)
+    out[1] = c.nu * (-s[0] * sn + s[1] * cs)
+    out[2] = s[2] * cs + s[3] * sn - (seg[5] - h * o1 * o3)
+    out[3] = c.nu * (-s[2] * sn + s[3] * cs)
+
+
+@jit
+def reconstruct(c, s, tau, segs, seg_index, out):
+    """:func:`tilt_signals` for every row: ``s`` (n x 4) at ``tau`` under ``segs[seg_index]``."""
+    for i in range(tau.shape[0]):
+        tilt_signals(c, s[i], tau[i], segs[seg_index[i]], out[i])
+
+
 class SlowStepper:
     """
     Real-time stepping of the slow flow: ``step(x, seg, tau0, tau1)`` on the slow state.

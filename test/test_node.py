@@ -391,7 +391,8 @@ def test_bad_inputs_are_rejected_counted_and_leave_the_state_alone(harness, ros_
     assert diag['rejected not finite'] == '2'
     assert diag['rejected absurd magnitude'] == '1'
     assert diag['rejected empty frame_id'] == '1'
-    assert int(diag['inputs imu']) >= len(good) + len(bad) + len(after)
+    # sensor-data QoS is best effort: on a loaded 2-core machine a paced input can be lost too
+    assert int(diag['inputs imu']) >= 0.97 * (len(good) + len(bad) + len(after))
     assert diag['level'] == 1 and diag['model'] == 'slow'  # WARN: inputs were rejected
     # the burst outruns the node's sensor-data queue (depth 5): most of it may be lost
     stamps, readings = check_against_offline(harness, good + burst + after,

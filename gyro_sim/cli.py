@@ -29,6 +29,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
                  'run a scenario offline with the full, cubic or slow model'),
     'calibrate': ('gyro_sim.calibrate_cmd',
                   'print the gains and scale-factor nonlinearity of a config'),
+    'replay': ('gyro_sim.replay_cmd', 'replay an MCAP recording offline, check it or convert it'),
 }
 
 

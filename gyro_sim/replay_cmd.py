@@ -1,0 +1,233 @@
+"""
+``gyro-sim replay BAG``: run a recording's inputs through the model again, offline.
+
+The bag's metadata records give the configuration, the node's parameters and the initial
+state; its ``/substrate/imu`` messages, with their recorded stamps, go through what
+``gyro_node`` does (:mod:`gyro_sim.bag.offline`) as fast as the CPU allows, with no DDS.
+``--out`` writes the outputs as a new recording (``.mcap``, inputs included) or as the CSV of
+``gyro-sim simulate``. ``--check`` compares the outputs, in order, with those recorded in the
+bag and prints, per output topic, the counts, whether the stamps agree and the largest
+deviation of a value (rates, covariances, tilts, amplitudes); it exits with status 1 when a
+count or a stamp differs or a deviation exceeds ``--tolerance`` (SI units of each value).
+The default, 1e-12, is far below any physical effect and above the last-bit differences the
+model shows from one process to the next (up to about 1e-14 rad/s measured on the golden
+bags: the same inputs through the same configuration agree to a few units in the last
+place, not always bit for bit); the table counts the bit-identical messages too.
+
+Topics other than the node's are skipped with a warning; a node topic with another message
+type, no schema or another encoding is an error. A truncated bag replays what it recovered.
+"""
+
+import argparse
+from collections import deque
+from pathlib import Path
+import sys
+import time
+
+from geometry_msgs.msg import Vector3Stamped
+import numpy as np
+from rclpy.serialization import deserialize_message
+from sensor_msgs.msg import Imu
+import yaml
+
+from gyro_sim.bag import offline, topics
+from gyro_sim.bag.reader import BagError, BagMessage, BagReader
+from gyro_sim.errors import ConfigError, GyroSimError
+from gyro_sim.model.params import config_from_dict
+from gyro_sim.progress import Progress
+from gyro_sim.scenario.simulate_cmd import reading_table, write_csv
+
+DEFAULT_TOLERANCE = 1e-12
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """
+    Add the arguments of ``gyro-sim replay``.
+
+    :param parser: the subcommand's parser
+    """
+    parser.add_argument('bag', type=Path, metavar='BAG', help='an MCAP recording of gyro_sim')
+    parser.add_argument('--offline', action='store_true', default=True,
+                        help='run the model in this process, no DDS (the default)')
+    parser.add_argument('--check', action='store_true',
+                        help='compare with the outputs recorded in BAG; exit 1 if they differ')
+    parser.add_argument('--tolerance', type=float, default=DEFAULT_TOLERANCE, metavar='TOL',
+                        help='largest deviation --check accepts (default: %(default)s)')
+    parser.add_argument('--out', type=Path, metavar='FILE',
+                        help='write the outputs to FILE: .mcap (a new recording) or .csv')
+
+
+def _values(msg) -> np.ndarray:
+    if isinstance(msg, Imu):
+        v = msg.angular_velocity
+        return np.array([v.x, v.y, v.z, *msg.angular_velocity_covariance])
+    return np.array([msg.vector.x, msg.vector.y, msg.vector.z])
+
+
+class _Comparison:
+    """Recorded and replayed outputs of one topic, paired in order as they come."""
+
+    def __init__(self) -> None:
+        self.pending = (deque(), deque())  # (stamp ns, values) recorded, replayed
+        self.counts = [0, 0]
+        self.identical = 0
+        self.stamp_mismatches = 0
+        self.max_deviation = 0.0
+
+    def add(self, side: int, stamp: int, values: np.ndarray) -> None:
+        self.counts[side] += 1
+        self.pending[side].append((stamp, values))
+        recorded, replayed = self.pending
+        while recorded and replayed:
+            (s0, v0), (s1, v1) = recorded.popleft(), replayed.popleft()
+            self.stamp_mismatches += s0 != s1
+            self.identical += s0 == s1 and np.array_equal(v0, v1)
+            deviation = float(np.max(np.abs(v0 - v1))) if v0.shape == v1.shape else np.inf
+            if not deviation <= self.max_deviation:  # NaN counts as a deviation
+                self.max_deviation = deviation if deviation == deviation else np.inf
+
+    def passes(self, tolerance: float) -> bool:
+        return (self.counts[0] == self.counts[1] and not self.stamp_mismatches
+                and self.max_deviation <= tolerance)
+
+
+def _setup(reader: BagReader):
+    meta = reader.metadata
+    for name in (topics.CONFIG_RECORD, topics.PARAMETERS_RECORD):
+        if name not in meta:
+            raise BagError(f'{reader.path}: no {name} metadata record before the first message'
+                           ' (not a gyro_sim recording, or its start is damaged)')
+    try:
+        record = meta[topics.CONFIG_RECORD]
+        config = config_from_dict(yaml.safe_load(record['config']),
+                                  source=f'{reader.path} ({record.get("source", "recorded")})')
+        initial = np.array(yaml.safe_load(record['initial']), dtype=float)
+        params = {k: yaml.safe_load(v) for k, v in meta[topics.PARAMETERS_RECORD].items()}
+    except (KeyError, ValueError, TypeError, yaml.YAMLError, ConfigError) as error:
+        raise BagError(f'{reader.path}: unusable gyro_sim metadata ({error})') from None
+    missing = sorted(set(offline.default_parameters()) - set(params))
+    if missing or initial.shape != (6,):
+        raise BagError(f'{reader.path}: gyro_sim metadata lacks '
+                       + (f'parameters {", ".join(missing)}' if missing else 'the initial state'))
+    return config, params, initial
+
+
+def _check_message(reader: BagReader, message: BagMessage) -> None:
+    expected = topics.ALL_TOPICS[message.topic]
+    if message.type_name is None:
+        raise BagError(f'{reader.path}: topic {message.topic} has no schema (expected '
+                       f'{expected})')
+    if message.type_name != expected:
+        raise BagError(f'{reader.path}: topic {message.topic} has type {message.type_name}, '
+                       f'expected {expected}')
+    if message.message_encoding != 'cdr':
+        raise BagError(f'{reader.path}: topic {message.topic} has message encoding '
+                       f'{message.message_encoding!r}, expected cdr')
+
+
+def _decode(reader: BagReader, message: BagMessage, kind: type):
+    try:
+        return deserialize_message(message.data, kind)
+    except Exception as error:  # noqa: BLE001 -- rclpy raises plain exceptions on bad CDR
+        raise BagError(f'{reader.path}: a {message.topic} message at log time '
+                       f'{message.log_time} ns does not decode as {message.type_name} '
+                       f'({error})') from None
+
+
+def _print_check(comparisons: dict[str, _Comparison], tolerance: float) -> bool:
+    print(f'{"topic":<20}{"recorded":>10}{"replayed":>10}{"identical":>10}{"stamps":>8}'
+          f'{"max deviation":>16}')
+    ok = True
+    for topic, comparison in comparisons.items():
+        passed = comparison.passes(tolerance)
+        ok &= passed
+        stamps = 'differ' if comparison.stamp_mismatches else 'equal'
+        print(f'{topic:<20}{comparison.counts[0]:>10}{comparison.counts[1]:>10}'
+              f'{comparison.identical:>10}{stamps:>8}'
+              f'{comparison.max_deviation:>16.3g}' + ('' if passed else '  FAIL'))
+    print(f'check: {"passed" if ok else "FAILED"} (tolerance {tolerance:g})')
+    return ok
+
+
+def run(args: argparse.Namespace) -> int:
+    """
+    Replay the bag, write and check the outputs if asked, print the summary.
+
+    :param args: the parsed command line
+    :returns: 0, or 1 when ``--check`` finds a difference
+    """
+    out = args.out
+    if out is not None and out.suffix not in ('.mcap', '.csv'):
+        raise GyroSimError(f'--out {out}: unknown output format {out.suffix or "(none)"!r}; '
+                           'use .mcap or .csv')
+    if out is not None and out.resolve() == args.bag.resolve():
+        raise GyroSimError(f'--out {out}: that is the bag being replayed')
+    start = time.perf_counter()
+    reader = BagReader(args.bag, lambda text: print(f'gyro-sim: warning: {text}',
+                                                    file=sys.stderr))
+    node = writer = None
+    comparisons = {topic: _Comparison() for topic in topics.OUTPUT_TOPICS}
+    readings = []
+    skipped: set[str] = set()
+    inputs = 0
+    first_ns = last_ns = None
+    try:
+        with Progress('replay') as progress:
+            for message in reader.messages():
+                progress(reader.position / max(reader.size, 1))
+                if message.topic not in topics.ALL_TOPICS:
+                    if message.topic not in skipped:
+                        skipped.add(message.topic)
+                        print(f'gyro-sim: warning: {args.bag}: skipping topic {message.topic} '
+                              f'({message.type_name}): not an input or output of gyro_node',
+                              file=sys.stderr)
+                    continue
+                _check_message(reader, message)
+                if node is None:
+                    config, params, initial = _setup(reader)
+                    node = offline.OfflineNode(config, params, initial)
+                    if out is not None and out.suffix == '.mcap':
+                        writer = offline.open_recording(out, config, params, initial,
+                                                        f'gyro-sim replay {args.bag}')
+                if message.topic in topics.OUTPUT_TOPICS:
+                    if args.check:
+                        kind = Imu if message.type_name == topics.IMU_TYPE else Vector3Stamped
+                        msg = _decode(reader, message, kind)
+                        comparisons[message.topic].add(0, message.publish_time, _values(msg))
+                    continue
+                msg = _decode(reader, message, Imu)
+                inputs += 1
+                outputs = node.imu(msg)
+                stamp = message.publish_time
+                first_ns = stamp if first_ns is None else first_ns
+                last_ns = stamp
+                if writer is not None:
+                    writer.write_serialized(topics.INPUT_IMU, message.data, message.log_time,
+                                            message.publish_time)
+                if outputs is None:
+                    continue
+                readings.append(node.last_reading)
+                if writer is not None:
+                    offline.write_outputs(writer, outputs, message.log_time)
+                if args.check:
+                    for topic, output in zip(topics.OUTPUT_TOPICS, outputs):
+                        comparisons[topic].add(1, stamp, _values(output))
+    finally:
+        if writer is not None:
+            writer.close()
+    wall = time.perf_counter() - start
+    if node is None:
+        raise BagError(f'{args.bag}: no /substrate/imu input or gyro_sim output to replay')
+    if out is not None and out.suffix == '.csv':
+        write_csv(out, reading_table(readings))
+    duration = (last_ns - first_ns) * 1e-9 if first_ns is not None else 0.0
+    factor = f'{duration / wall:.3g}' if wall > 0 else 'inf'
+    rejected = sum(node.rejected.values())
+    print(f'replayed {args.bag}: {reader.message_count} messages read, {inputs} inputs '
+          f'({rejected} rejected), {len(readings)} outputs'
+          + (f' -> {out}' if out is not None else ''))
+    print(f'duration: {duration:.6g} s of inputs in {wall:.3g} s wall (real-time factor '
+          f'{factor})')
+    if args.check and not _print_check(comparisons, args.tolerance):
+        return 1
+    return 0

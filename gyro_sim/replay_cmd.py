@@ -20,6 +20,7 @@ type, no schema or another encoding is an error. A truncated bag replays what it
 
 import argparse
 from collections import deque
+import json
 from pathlib import Path
 import sys
 import time
@@ -101,8 +102,8 @@ def _setup(reader: BagReader):
         record = meta[topics.CONFIG_RECORD]
         config = config_from_dict(yaml.safe_load(record['config']),
                                   source=f'{reader.path} ({record.get("source", "recorded")})')
-        initial = np.array(yaml.safe_load(record['initial']), dtype=float)
-        params = {k: yaml.safe_load(v) for k, v in meta[topics.PARAMETERS_RECORD].items()}
+        initial = np.array(json.loads(record['initial']), dtype=float)
+        params = {k: json.loads(v) for k, v in meta[topics.PARAMETERS_RECORD].items()}
     except (KeyError, ValueError, TypeError, yaml.YAMLError, ConfigError) as error:
         raise BagError(f'{reader.path}: unusable gyro_sim metadata ({error})') from None
     missing = sorted(set(offline.default_parameters()) - set(params))

@@ -11,6 +11,7 @@ reproduces the recorded outputs bit for bit.
 
 from collections import Counter
 from collections.abc import Callable
+import json
 import math
 from typing import Any
 
@@ -97,6 +98,10 @@ def open_recording(path, config: Config, params: dict[str, Any], initial: np.nda
     """
     Start a recording: the metadata records that let it re-run, and the node's topics.
 
+    Record ``gyro_sim/parameters`` holds each node parameter as JSON; ``gyro_sim/config``
+    the configuration as YAML (``config``), its ``source``, the ``initial`` state (JSON),
+    the gyro_sim version and ``recorded_by``.
+
     :param path: the ``.mcap`` file to write
     :param config: the configuration simulated (drive included)
     :param params: the node's parameters
@@ -107,13 +112,11 @@ def open_recording(path, config: Config, params: dict[str, Any], initial: np.nda
     writer = BagWriter(path)
     try:
         writer.add_metadata(topics.PARAMETERS_RECORD, {
-            name: yaml.safe_dump(value, default_flow_style=True).strip()
-            for name, value in params.items()})
+            name: json.dumps(value) for name, value in params.items()})
         writer.add_metadata(topics.CONFIG_RECORD, {
             'config': yaml.safe_dump(config.to_dict(), sort_keys=False),
             'source': config.source,
-            'initial': yaml.safe_dump([float(x) for x in initial],
-                                      default_flow_style=True).strip(),
+            'initial': json.dumps([float(x) for x in initial]),
             'gyro_sim_version': __version__,
             'recorded_by': recorded_by,
         })

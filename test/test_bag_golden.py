@@ -96,5 +96,6 @@ def test_simulate_writes_the_scenario_inputs_and_the_node_layout(tmp_path, capsy
             rates.append((stamp_to_ns(msg.header.stamp) * 1e-9,
                           msg.angular_velocity.x, msg.angular_velocity.y))
     rates = np.array(rates)
-    expected = scenario.inputs.angular_velocity(rates[:, 0])
-    np.testing.assert_array_equal(rates[:, 1:], expected[:, :2])
+    times = np.arange(scenario.rows) / scenario.sample_rate
+    np.testing.assert_array_equal(rates[:, 0], np.round(times * 1e9) * 1e-9)
+    np.testing.assert_array_equal(rates[:, 1:], scenario.inputs.angular_velocity(times)[:, :2])

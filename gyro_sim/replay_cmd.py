@@ -87,9 +87,11 @@ class _Comparison:
             if not deviation <= self.max_deviation:  # NaN counts as a deviation
                 self.max_deviation = deviation if deviation == deviation else np.inf
 
-    def passes(self, tolerance: float) -> bool:
-        return (self.counts[0] == self.counts[1] and not self.stamp_mismatches
-                and self.max_deviation <= tolerance)
+    def passes(self, tolerance: float, complete: bool) -> bool:
+        # A truncated bag may have lost the outputs of its last recorded inputs.
+        counts_ok = self.counts[0] == self.counts[1] or (
+            not complete and self.counts[0] < self.counts[1])
+        return counts_ok and not self.stamp_mismatches and self.max_deviation <= tolerance
 
 
 def _setup(reader: BagReader):
@@ -135,18 +137,21 @@ def _decode(reader: BagReader, message: BagMessage, kind: type):
                        f'({error})') from None
 
 
-def _print_check(comparisons: dict[str, _Comparison], tolerance: float) -> bool:
+def _print_check(comparisons: dict[str, _Comparison], tolerance: float,
+                 complete: bool) -> bool:
     print(f'{"topic":<20}{"recorded":>10}{"replayed":>10}{"identical":>10}{"stamps":>8}'
           f'{"max deviation":>16}')
     ok = True
     for topic, comparison in comparisons.items():
-        passed = comparison.passes(tolerance)
+        passed = comparison.passes(tolerance, complete)
         ok &= passed
         stamps = 'differ' if comparison.stamp_mismatches else 'equal'
         print(f'{topic:<20}{comparison.counts[0]:>10}{comparison.counts[1]:>10}'
               f'{comparison.identical:>10}{stamps:>8}'
               f'{comparison.max_deviation:>16.3g}' + ('' if passed else '  FAIL'))
-    print(f'check: {"passed" if ok else "FAILED"} (tolerance {tolerance:g})')
+    print(f'check: {"passed" if ok else "FAILED"} (tolerance {tolerance:g})'
+          + ('' if complete else '; the bag is truncated: replayed outputs past the last '
+             'recorded one are not compared'))
     return ok
 
 
@@ -229,6 +234,6 @@ def run(args: argparse.Namespace) -> int:
           + (f' -> {out}' if out is not None else ''))
     print(f'duration: {duration:.6g} s of inputs in {wall:.3g} s wall (real-time factor '
           f'{factor})')
-    if args.check and not _print_check(comparisons, args.tolerance):
+    if args.check and not _print_check(comparisons, args.tolerance, reader.complete):
         return 1
     return 0

@@ -9,10 +9,9 @@ state; its ``/substrate/imu`` messages, with their recorded stamps, go through w
 bag and prints, per output topic, the counts, whether the stamps agree and the largest
 deviation of a value (rates, covariances, tilts, amplitudes); it exits with status 1 when a
 count or a stamp differs or a deviation exceeds ``--tolerance`` (SI units of each value).
-The default, 1e-12, is far below any physical effect and above the last-bit differences the
-model shows from one process to the next (up to about 1e-14 rad/s measured on the golden
-bags: the same inputs through the same configuration agree to a few units in the last
-place, not always bit for bit); the table counts the bit-identical messages too.
+The default, 0, asks for exactly the recorded values: the same inputs through the same
+configuration reproduce them bit for bit (the table also counts the bit-identical messages).
+A recording made by another version of the model needs a tolerance.
 
 Topics other than the node's are skipped with a warning; a node topic with another message
 type, no schema or another encoding is an error. A truncated bag replays what it recovered.
@@ -38,7 +37,7 @@ from gyro_sim.model.params import config_from_dict
 from gyro_sim.progress import Progress
 from gyro_sim.scenario.simulate_cmd import reading_table, write_csv
 
-DEFAULT_TOLERANCE = 1e-12
+DEFAULT_TOLERANCE = 0.0
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

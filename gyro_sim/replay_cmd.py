@@ -183,9 +183,11 @@ def run(args: argparse.Namespace) -> int:
                 if message.topic not in topics.ALL_TOPICS:
                     if message.topic not in skipped:
                         skipped.add(message.topic)
+                        why = ('replay re-runs /substrate/imu inputs only'
+                               if message.topic in dict(topics.NODE_INPUTS.values())
+                               else 'not an input or output of gyro_node')
                         print(f'gyro-sim: warning: {args.bag}: skipping topic {message.topic} '
-                              f'({message.type_name}): not an input or output of gyro_node',
-                              file=sys.stderr)
+                              f'({message.type_name}): {why}', file=sys.stderr)
                     continue
                 _check_message(reader, message)
                 if node is None:

@@ -13,6 +13,7 @@ from contextlib import contextmanager
 import math
 from pathlib import Path
 import queue
+import signal
 import subprocess
 import sys
 import threading
@@ -29,8 +30,13 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
 from sensor_msgs.msg import Imu
 
+from gyro_sim import cli
+from gyro_sim.bag import topics
+from gyro_sim.bag.reader import BagReader
 from gyro_sim.model.emulator import Emulator
 from gyro_sim.model.params import load_config
 from gyro_sim.ros import conversions
@@ -48,6 +54,9 @@ GRAVITY = np.array([0.0, 0.0, conversions.STANDARD_GRAVITY])
 # the node share the two cores of the test machine without input loss (bench/node_latency.py
 # measures the node at 1 kHz and more).
 PACE_S = 2e-3
+# Recording adds about 0.2 ms to each callback (five serializations and MCAP records):
+# the recording tests pace the inputs at twice the interval.
+RECORD_PACE_S = 2 * PACE_S
 SETTLED_S = 0.1  # several rotor time constants 2Q/w_t (15.5 ms for config/default.yaml)
 
 
@@ -95,8 +104,8 @@ def _node_command(*ros_args: str) -> list[str]:
 
 
 @contextmanager
-def gyro_node(env: dict[str, str], *ros_args: str):
-    """Run gyro_node until the block ends; yield its output lines once it is ready."""
+def gyro_node(env: dict[str, str], *ros_args: str, stop: int = signal.SIGTERM):
+    """Run gyro_node until the block ends, then send it ``stop``; yield its output lines."""
     process = subprocess.Popen(_node_command(*ros_args), env=env, cwd=REPO_ROOT,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -104,7 +113,7 @@ def gyro_node(env: dict[str, str], *ros_args: str):
         assert output.wait_for('gyro_node ready', READY_TIMEOUT_S), '\n'.join(output.lines)
         yield output
         assert process.poll() is None, 'gyro_node died:\n' + '\n'.join(output.lines)
-        process.terminate()
+        process.send_signal(stop)
         assert process.wait(timeout=EXIT_TIMEOUT_S) == 0
     finally:
         if process.poll() is None:
@@ -386,13 +395,18 @@ def test_bad_inputs_are_rejected_counted_and_leave_the_state_alone(harness, ros_
         harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in burst], period_s=None)
         harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in after])
         harness.wait_for_stamp(after[-1][0])
-        diag = harness.wait_diagnostics(lambda d: d.get('rejected stamp not increasing') == '2')
+        # a diagnostics message from before the last inputs were handled would be stale:
+        # wait for one that has counted (nearly) all of them
+        expected = 0.97 * (len(good) + len(bad) + len(after))
+        diag = harness.wait_diagnostics(
+            lambda d: d.get('rejected stamp not increasing') == '2'
+            and int(d['inputs imu']) >= expected)
         assert any('rejected an input on substrate/imu' in line for line in output.drain())
     assert diag['rejected not finite'] == '2'
     assert diag['rejected absurd magnitude'] == '1'
     assert diag['rejected empty frame_id'] == '1'
     # sensor-data QoS is best effort: on a loaded 2-core machine a paced input can be lost too
-    assert int(diag['inputs imu']) >= 0.97 * (len(good) + len(bad) + len(after))
+    assert int(diag['inputs imu']) >= expected
     assert diag['level'] == 1 and diag['model'] == 'slow'  # WARN: inputs were rejected
     # the burst outruns the node's sensor-data queue (depth 5): most of it may be lost
     stamps, readings = check_against_offline(harness, good + burst + after,
@@ -419,6 +433,7 @@ def test_over_range_is_a_fault_outputs_saturate_and_diagnostics_go_error(harness
     ('output_rate:=-1.0', 'output_rate'),
     ('config_file:=no_such_config', 'config_file'),
     ('up_axis:=up', 'up_axis'),
+    ('record:=/no/such/directory/run.mcap', 'record'),
 ])
 def test_a_bad_parameter_at_start_is_one_clear_error_and_a_nonzero_exit(ros_env, arg, name):
     result = subprocess.run(_node_command('-p', arg), env=ros_env, cwd=REPO_ROOT,
@@ -428,3 +443,57 @@ def test_a_bad_parameter_at_start_is_one_clear_error_and_a_nonzero_exit(ros_env,
     assert len(errors) == 1, result.stderr
     assert 'cannot start' in errors[0] and name in errors[0]
     assert 'Traceback' not in result.stderr
+
+
+@pytest.mark.parametrize('stop', [signal.SIGINT, signal.SIGTERM], ids=['SIGINT', 'SIGTERM'])
+def test_record_writes_a_bag_that_replays_exactly_and_rosbags_reads(harness, ros_env, tmp_path,
+                                                                    capsys, stop):
+    bag = tmp_path / 'run.mcap'
+    inputs = step_inputs()
+    with gyro_node(ros_env, '-p', f'record:={bag}', stop=stop) as output:
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in inputs], RECORD_PACE_S)
+        harness.wait_for_stamp(inputs[-1][0])
+    assert output.wait_for(f'messages to {bag}', EXIT_TIMEOUT_S), output.lines[-5:]
+    stamps, rates = outputs(harness)
+    check_against_offline(harness, inputs)
+
+    assert cli.main(['replay', str(bag), '--check', '--tolerance', '0']) == 0
+    out, err = capsys.readouterr()
+    assert 'check: passed' in out and 'warning' not in err
+    for topic in topics.OUTPUT_TOPICS:
+        row = next(line for line in out.splitlines() if line.startswith(topic + ' '))
+        assert row.split()[1:4] == [str(len(stamps))] * 3  # recorded, replayed, bit-identical
+
+    walk = BagReader(bag, warn=pytest.fail)
+    log_times = {}  # stamp -> receive time of the input, for each recorded topic
+    for message in walk.messages():
+        log_times.setdefault(message.topic, {})[message.publish_time] = message.log_time
+    assert walk.complete
+    assert set(log_times) == set(topics.ALL_TOPICS)
+    for topic in topics.OUTPUT_TOPICS:  # an output is logged at its input's receive time
+        assert log_times[topic] == log_times[topics.INPUT_IMU]
+
+    by_stamp = {ns: w for ns, w, _ in inputs}
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([bag], default_typestore=typestore) as reader:
+        assert {c.topic: c.msgtype for c in reader.connections} == {
+            **topics.ALL_TOPICS, **dict(topics.NODE_INPUTS.values())}
+        read: dict[str, list] = {}
+        for connection, log_time, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            ns = conversions.stamp_to_ns(msg.header.stamp)
+            assert log_time == log_times[connection.topic][ns]
+            read.setdefault(connection.topic, []).append((ns, msg))
+    assert sorted(read) == sorted(topics.ALL_TOPICS)
+    for topic, messages in read.items():
+        assert [ns for ns, _ in messages] == stamps.tolist(), topic
+    for ns, msg in read[topics.INPUT_IMU]:
+        v = msg.angular_velocity
+        assert [v.x, v.y, v.z] == by_stamp[ns].tolist() and msg.header.frame_id == 'substrate'
+    recorded = [(m.angular_velocity.x, m.angular_velocity.y) for _, m in read['/gyro/imu']]
+    np.testing.assert_array_equal(recorded, rates)  # what the subscriber got, bit for bit
+    for name in ('tilt', 'quadrature', 'rate_error'):
+        for ns, msg in read[f'/gyro/{name}']:
+            v, heard = msg.vector, harness.vectors[name][ns].vector
+            assert (v.x, v.y, v.z) == (heard.x, heard.y, heard.z)

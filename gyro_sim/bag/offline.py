@@ -26,22 +26,13 @@ from gyro_sim.bag.writer import BagWriter
 from gyro_sim.model.emulator import Emulator, Reading
 from gyro_sim.model.params import Config
 from gyro_sim.ros import conversions, parameters
-from gyro_sim.ros.node import MIN_RATE_STDDEV, MODEL_RELATIVE_ERROR, OUTPUT_QOS
 
 INPUT_FRAME = 'base_link'  # frame_id of the substrate inputs offline recordings write
 
 
 def default_parameters() -> dict[str, Any]:
-    """Return the node's parameters at their defaults."""
-    return {name: spec[0] for name, spec in parameters.SPECS.items()}
-
-
-def rate_variance(params: dict[str, Any], reading: Reading):
-    """Return the gyro/imu rate variance(s) the node publishes for ``reading``."""
-    stddev = params['rate_stddev']
-    if stddev > 0:
-        return stddev * stddev
-    return np.maximum(MODEL_RELATIVE_ERROR * np.abs(reading.rate), MIN_RATE_STDDEV) ** 2
+    """Return the node's parameters that decide its outputs, at their defaults."""
+    return {name: parameters.SPECS[name][0] for name in parameters.RECORDED}
 
 
 class OfflineNode:
@@ -90,15 +81,18 @@ class OfflineNode:
             return None
         self._last_out_ns = t_ns
         return self._messages.fill(reading, t_ns, self.params['frame_id'],
-                                   rate_variance(self.params, reading))
+                                   conversions.rate_variance(self.params['rate_stddev'],
+                                                             reading))
 
 
 def open_recording(path, config: Config, params: dict[str, Any], initial: np.ndarray,
-                   recorded_by: str) -> BagWriter:
+                   recorded_by: str,
+                   input_topics: dict[str, str] = topics.INPUT_TOPICS) -> BagWriter:
     """
     Start a recording: the metadata records that let it re-run, and the node's topics.
 
-    Record ``gyro_sim/parameters`` holds each node parameter as JSON; ``gyro_sim/config``
+    Record ``gyro_sim/parameters`` holds each node parameter of ``parameters.RECORDED``
+    (``record`` itself is not) as JSON; ``gyro_sim/config``
     the configuration as YAML (``config``), its ``source``, the ``initial`` state (JSON),
     the gyro_sim version and ``recorded_by``.
 
@@ -107,12 +101,13 @@ def open_recording(path, config: Config, params: dict[str, Any], initial: np.nda
     :param params: the node's parameters
     :param initial: the SI initial state (alpha, alpha_rate, beta, beta_rate, z, z_rate)
     :param recorded_by: what made the recording (e.g. the command line)
+    :param input_topics: the input topics to register (topic -> type)
     :returns: the open writer
     """
     writer = BagWriter(path)
     try:
         writer.add_metadata(topics.PARAMETERS_RECORD, {
-            name: json.dumps(value) for name, value in params.items()})
+            name: json.dumps(params[name]) for name in parameters.RECORDED})
         writer.add_metadata(topics.CONFIG_RECORD, {
             'config': yaml.safe_dump(config.to_dict(), sort_keys=False),
             'source': config.source,
@@ -120,10 +115,10 @@ def open_recording(path, config: Config, params: dict[str, Any], initial: np.nda
             'gyro_sim_version': __version__,
             'recorded_by': recorded_by,
         })
-        for topic, type_name in topics.INPUT_TOPICS.items():
+        for topic, type_name in input_topics.items():
             writer.add_topic(topic, type_name, qos_profile_sensor_data)
         for topic, type_name in topics.OUTPUT_TOPICS.items():
-            writer.add_topic(topic, type_name, OUTPUT_QOS)
+            writer.add_topic(topic, type_name, conversions.OUTPUT_QOS)
     except BaseException:
         writer.close()
         raise

@@ -19,6 +19,13 @@ OUTPUT_TOPICS: dict[str, str] = {
     '/gyro/rate_error': VECTOR3_STAMPED_TYPE,
 }
 ALL_TOPICS: dict[str, str] = {**INPUT_TOPICS, **OUTPUT_TOPICS}
+#: Every input ``gyro_node`` records, by the source name of its callback: (topic, type).
+#: Replay re-runs only ``INPUT_TOPICS``; the twist inputs are recorded for other readers.
+NODE_INPUTS: dict[str, tuple[str, str]] = {
+    'imu': (INPUT_IMU, IMU_TYPE),
+    'twist': ('/substrate/twist', 'geometry_msgs/msg/Twist'),
+    'twist_stamped': ('/substrate/twist_stamped', 'geometry_msgs/msg/TwistStamped'),
+}
 
 #: Names of the MCAP metadata records a recording carries.
 PARAMETERS_RECORD = 'gyro_sim/parameters'

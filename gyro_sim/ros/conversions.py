@@ -22,13 +22,16 @@ about E1 and E2. The orientation and the linear acceleration are not measured: e
 their covariances is -1, their values are zero (orientation the zero quaternion, clearly not
 a rotation). REP 145 and the Imu message mark a missing field only as a whole, so the E3 rate,
 which this gyroscope does not sense, reads 0 with the variance ``UNSENSED_VARIANCE``: a
-consumer that fuses it gives it no weight. The E1/E2 variances are ``rate_stddev^2``.
+consumer that fuses it gives it no weight. The E1/E2 variances are ``rate_stddev^2``, or with
+``rate_stddev`` 0 the model's error budget (:func:`rate_variance`). The outputs are published
+reliable (``OUTPUT_QOS``; a reliable publisher also serves best-effort subscribers).
 """
 
 import math
 
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 import numpy as np
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
 from gyro_sim.model.emulator import Reading
@@ -42,6 +45,9 @@ MAX_INPUT_SPEED = 1.0e4  # m/s
 UP_AXES = {'+x': (1.0, 0.0, 0.0), '-x': (-1.0, 0.0, 0.0), '+y': (0.0, 1.0, 0.0),
            '-y': (0.0, -1.0, 0.0), '+z': (0.0, 0.0, 1.0), '-z': (0.0, 0.0, -1.0)}
 TWIST_LINEAR_MODES = ('gravity', 'differentiate')
+MODEL_RELATIVE_ERROR = 0.01  # the calibrated slow model's accuracy (issue 4: within 1 %)
+MIN_RATE_STDDEV = 1.0e-4  # rad/s
+OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def stamp_to_ns(stamp) -> int:
@@ -147,6 +153,19 @@ class Mounting:
         if self.rotation is not None:
             return self.rotation @ w, self.rotation @ f
         return w, f
+
+
+def rate_variance(rate_stddev: float, reading: Reading):
+    """
+    Return the E1/E2 rate variance(s) of ``gyro/imu`` for ``reading``.
+
+    :param rate_stddev: the node's ``rate_stddev`` parameter (rad/s); 0 = the error budget,
+        1 % of each rate read and at least ``MIN_RATE_STDDEV``
+    :returns: a number, or a pair for the error budget
+    """
+    if rate_stddev > 0:
+        return rate_stddev * rate_stddev
+    return np.maximum(MODEL_RELATIVE_ERROR * np.abs(reading.rate), MIN_RATE_STDDEV) ** 2
 
 
 class OutputMessages:

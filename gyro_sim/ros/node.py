@@ -23,6 +23,14 @@ its executor on first use and fails with RCLError when a signal has already shut
 down. A signal that arrives while the executor waits can also surface as RCLError ("context
 is not valid") from ``spin()``: once the context is down that is the shutdown we asked for,
 not a failure. A bad parameter at start logs one error and exits with status 1.
+
+Recording (``record`` parameter, an MCAP path): every accepted input, as received, on its
+topic, and every output reading (all four topics, heard or not), in the layout of
+``gyro-sim simulate --out`` (:func:`gyro_sim.bag.offline.open_recording`), log time = the
+receive time on the node clock, publish time = the header stamp (a plain ``Twist``: its
+receive time). The metadata records hold the parameters at start and the configuration, so
+``gyro-sim replay BAG --check`` re-runs the Imu inputs of a recording; parameters changed
+at run time are not recorded. ``main()`` closes the file on its way out, after a signal too.
 """
 
 from collections import Counter, deque
@@ -41,10 +49,12 @@ from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
-from gyro_sim.errors import ConfigError
+from gyro_sim.bag import offline, topics
+from gyro_sim.bag.writer import BagWriter
+from gyro_sim.errors import ConfigError, GyroSimError
 from gyro_sim.model import slow
 from gyro_sim.model.emulator import Emulator, Reading
 from gyro_sim.model.params import load_config
@@ -54,10 +64,6 @@ from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LO
 DIAGNOSTICS_PERIOD_S = 1.0
 WARN_THROTTLE_S = 1.0
 LATENCY_WINDOW = 10000  # callbacks kept for the latency percentiles
-MODEL_RELATIVE_ERROR = 0.01  # the calibrated slow model's accuracy (issue 4: within 1 %)
-MIN_RATE_STDDEV = 1.0e-4  # rad/s
-# Outputs are reliable (a reliable publisher also serves best-effort subscribers).
-OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class GyroNode(Node):
@@ -97,7 +103,8 @@ class GyroNode(Node):
         self._window = [0.0, 0]  # simulated s, callback ns since the last diagnostics
         self._validity = slow.validity(self.config, 0.0, 0.0)
 
-        self._pubs = tuple(self.create_publisher(kind, topic, OUTPUT_QOS) for kind, topic in (
+        self._pubs = tuple(self.create_publisher(kind, topic, conversions.OUTPUT_QOS)
+                           for kind, topic in (
             (Imu, 'gyro/imu'), (Vector3Stamped, 'gyro/tilt'),
             (Vector3Stamped, 'gyro/quadrature'), (Vector3Stamped, 'gyro/rate_error')))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -109,6 +116,27 @@ class GyroNode(Node):
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._on_parameters_set)
+        self._recorder = self._open_recording(values) if values['record'] else None
+
+    def _open_recording(self, values: dict) -> BagWriter:
+        path = values['record']
+        try:
+            return offline.open_recording(
+                path, self.config, {name: values[name] for name in parameters.RECORDED},
+                np.zeros(6), f'gyro_node --ros-args -p record:={path}',
+                dict(topics.NODE_INPUTS.values()))
+        except OSError as error:
+            raise ConfigError(f'parameter record: cannot write {path} '
+                              f'({error.strerror or error})') from None
+        except GyroSimError as error:
+            raise ConfigError(f'parameter record: {error}') from None
+
+    def close_recording(self) -> None:
+        """Finish the recording, if any: last chunk, indexes, footer."""
+        if self._recorder is not None:
+            self._recorder.close()
+            self.get_logger().info(f'recorded {self._recorder.message_count} messages to '
+                                   f'{self._recorder.path}')
 
     def _warm_up(self) -> None:
         # The first steps load compiled kernels (~20 ms): do them on a copy, not on the
@@ -152,21 +180,26 @@ class GyroNode(Node):
 
     def _on_imu(self, msg: Imu) -> None:
         start = time.perf_counter_ns()
+        received = self.get_clock().now().nanoseconds
         t_ns, w, f = conversions.imu_input(msg)
-        self._step('imu', msg.header.frame_id, t_ns, w, f, None, start)
+        self._step(msg, 'imu', msg.header.frame_id, t_ns, w, f, None, start, received)
 
     def _on_twist_stamped(self, msg: TwistStamped) -> None:
         start = time.perf_counter_ns()
+        received = self.get_clock().now().nanoseconds
         t_ns, w, v = conversions.twist_stamped_input(msg)
-        self._step('twist_stamped', msg.header.frame_id, t_ns, w, None, v, start)
+        self._step(msg, 'twist_stamped', msg.header.frame_id, t_ns, w, None, v, start,
+                   received)
 
     def _on_twist(self, msg: Twist) -> None:
         start = time.perf_counter_ns()
+        received = self.get_clock().now().nanoseconds
         w, v = conversions.twist_input(msg)
-        self._step('twist', None, self.get_clock().now().nanoseconds, w, None, v, start)
+        self._step(msg, 'twist', None, received, w, None, v, start, received)
 
-    def _step(self, source: str, frame_id: str | None, t_ns: int, w: np.ndarray,
-              f: np.ndarray | None, v: np.ndarray | None, start_ns: int) -> None:
+    def _step(self, msg, source: str, frame_id: str | None, t_ns: int, w: np.ndarray,
+              f: np.ndarray | None, v: np.ndarray | None, start_ns: int,
+              received_ns: int) -> None:
         self._inputs[source] += 1
         if f is not None:
             reason = conversions.input_problem(w, f, conversions.MAX_INPUT_FORCE)
@@ -179,6 +212,8 @@ class GyroNode(Node):
         if reason:
             self._reject(reason, source)
             return
+        if self._recorder is not None:
+            self._recorder.write(topics.NODE_INPUTS[source][0], msg, received_ns, t_ns)
         if f is None:
             f = self.mounting.twist_force(t_ns, w, v)
         w_e, f_e = self.mounting.to_sensor(t_ns, w, f)
@@ -196,11 +231,15 @@ class GyroNode(Node):
         if (not self._out_period_ns or self._last_out_ns is None
                 or t_ns - self._last_out_ns >= self._out_period_ns):
             self._last_out_ns = t_ns
+            messages = self._messages.fill(
+                reading, t_ns, self.params['frame_id'],
+                conversions.rate_variance(self.params['rate_stddev'], reading))
             # A publish costs about 0.1 ms here even with no subscriber: skip unheard topics.
-            for pub, out in zip(self._pubs, self._messages.fill(
-                    reading, t_ns, self.params['frame_id'], self._rate_variance(reading))):
+            for pub, out in zip(self._pubs, messages):
                 if pub.get_subscription_count():
                     pub.publish(out)
+            if self._recorder is not None:
+                offline.write_outputs(self._recorder, messages, received_ns)
             self._outputs += 1
         elapsed = time.perf_counter_ns() - start_ns
         self._latency_ns.append(elapsed)
@@ -217,12 +256,6 @@ class GyroNode(Node):
         self._last_reading = reading
         self._max_rate = max(self._max_rate, float(np.max(np.abs(reading.true_rate))))
         self._max_tilt = max(self._max_tilt, math.hypot(reading.tilt[0], reading.tilt[1]))
-
-    def _rate_variance(self, reading: Reading):
-        stddev = self.params['rate_stddev']
-        if stddev > 0:
-            return stddev * stddev
-        return np.maximum(MODEL_RELATIVE_ERROR * np.abs(reading.rate), MIN_RATE_STDDEV) ** 2
 
     # diagnostics ------------------------------------------------------------------------
 
@@ -305,6 +338,7 @@ def main(args: list[str] | None = None) -> int:
             raise  # a real failure: the context is still up
     finally:
         executor.shutdown()
+        node.close_recording()
         node.destroy_node()
         rclpy.try_shutdown()
     return 0

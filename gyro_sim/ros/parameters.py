@@ -59,7 +59,12 @@ SPECS: dict[str, tuple[Any, int, str, bool, list | None]] = {
                     'rad/s standard deviation in the gyro/imu covariance; 0 = the model '
                     'error budget (1 % of each rate read, at least 1e-4 rad/s)', False,
                     _range(0.0, 1.0e3)),
+    'record': ('', _D.PARAMETER_STRING,
+               'MCAP file to record the inputs and outputs to (rosbag2 layout; '
+               'gyro-sim replay re-runs it); empty = no recording', True, None),
 }
+#: The parameters that decide the outputs: a recording's ``gyro_sim/parameters`` record.
+RECORDED: tuple[str, ...] = tuple(name for name in SPECS if name != 'record')
 
 
 def declare(node: Node) -> None:

@@ -14,3 +14,4 @@ gyro_node:
     max_gap: 0.01               # s, longer input gaps are reported
     rate_range: 1000.0          # rad/s full scale; 0 = unlimited
     rate_stddev: 0.0            # rad/s; 0 = the model error budget (1 % of the rate read)
+    record: ''                  # MCAP file to record inputs and outputs to; '' = off

@@ -13,6 +13,9 @@ The default, 0, asks for exactly the recorded values: the same inputs through th
 configuration reproduce them bit for bit (the table also counts the bit-identical messages).
 A recording made by another version of the model needs a tolerance.
 
+``--ros [--rate R] [--loop] [--clock]`` instead republishes the inputs over DDS in real time
+(:mod:`gyro_sim.bag.play`), for a live ``gyro_node`` or any other subscriber.
+
 Topics other than the node's are skipped with a warning; a node topic with another message
 type, no schema or another encoding is an error. A truncated bag replays what it recovered.
 """
@@ -30,7 +33,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu
 import yaml
 
-from gyro_sim.bag import offline, topics
+from gyro_sim.bag import offline, play, topics
 from gyro_sim.bag.reader import BagError, BagMessage, BagReader
 from gyro_sim.errors import ConfigError, GyroSimError
 from gyro_sim.model.params import config_from_dict
@@ -55,6 +58,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='largest deviation --check accepts (default: %(default)s)')
     parser.add_argument('--out', type=Path, metavar='FILE',
                         help='write the outputs to FILE: .mcap (a new recording) or .csv')
+    parser.add_argument('--ros', action='store_true',
+                        help='republish the inputs over DDS in real time, like ros2 bag play')
+    parser.add_argument('--rate', type=float, default=1.0, metavar='R',
+                        help='with --ros: playback speed (default: %(default)s)')
+    parser.add_argument('--loop', action='store_true', help='with --ros: play again at the end')
+    parser.add_argument('--clock', action='store_true',
+                        help='with --ros: publish /clock with the recorded stamps')
 
 
 def _values(msg) -> np.ndarray:
@@ -161,6 +171,12 @@ def run(args: argparse.Namespace) -> int:
     :param args: the parsed command line
     :returns: 0, or 1 when ``--check`` finds a difference
     """
+    if args.ros:
+        if args.check or args.out is not None:
+            raise GyroSimError('--ros republishes the inputs; --check and --out are offline')
+        return play.play(args.bag, args.rate, args.loop, args.clock, _check_message)
+    if args.rate != 1.0 or args.loop or args.clock:
+        raise GyroSimError('--rate, --loop and --clock need --ros')
     out = args.out
     if out is not None and out.suffix not in ('.mcap', '.csv'):
         raise GyroSimError(f'--out {out}: unknown output format {out.suffix or "(none)"!r}; '

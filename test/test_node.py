@@ -30,11 +30,14 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from gyro_sim import cli
+from gyro_sim import cli, replay_cmd
+from gyro_sim.bag import offline as offline_node
 from gyro_sim.bag import topics
 from gyro_sim.bag.reader import BagReader
 from gyro_sim.model.emulator import Emulator
@@ -43,6 +46,7 @@ from gyro_sim.ros import conversions
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE_PARAMS = REPO_ROOT / 'config' / 'node_example.yaml'
+GOLDEN_BAG = REPO_ROOT / 'bags' / 'turntable_steps_e1.mcap'
 READY_TIMEOUT_S = 120.0  # the first start on a machine compiles the numba kernels
 EXIT_TIMEOUT_S = 10.0
 MATCH_TIMEOUT_S = 20.0
@@ -497,3 +501,67 @@ def test_record_writes_a_bag_that_replays_exactly_and_rosbags_reads(harness, ros
         for ns, msg in read[f'/gyro/{name}']:
             v, heard = msg.vector, harness.vectors[name][ns].vector
             assert (v.x, v.y, v.z) == (heard.x, heard.y, heard.z)
+
+
+def test_replay_ros_into_the_node_reproduces_the_offline_replay_of_the_delivered_inputs(
+        harness, ros_env):
+    # The golden bag samples at 5 kHz, beyond what the node keeps up with: --rate 0.1 sends
+    # an input every 2 ms of wall time, the pace of the other tests.
+    bag = GOLDEN_BAG
+    walk = BagReader(bag, warn=pytest.fail)
+    recorded = {topic: {} for topic in topics.ALL_TOPICS}
+    for message in walk.messages():
+        kind = Imu if message.type_name == topics.IMU_TYPE else Vector3Stamped
+        recorded[message.topic][message.publish_time] = deserialize_message(message.data, kind)
+    config, params, initial = replay_cmd._setup(walk)
+    assert params == offline_node.default_parameters() and not initial.any()  # the node's
+    bag_stamps = list(recorded[topics.INPUT_IMU])
+    ticks: list[int] = []
+    harness.node.create_subscription(  # not in harness.subs: no publisher before the replay
+        Clock, '/clock', lambda m: ticks.append(conversions.stamp_to_ns(m.clock)),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    with gyro_node(ros_env):
+        harness.wait_matched('imu')
+        player = subprocess.Popen(
+            [sys.executable, '-m', 'gyro_sim.cli', 'replay', str(bag), '--ros', '--rate', '0.1',
+             '--clock'], env=ros_env, cwd=REPO_ROOT, stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT, text=True)
+        try:
+            assert harness.spin_until(lambda: player.poll() is not None, READY_TIMEOUT_S)
+        finally:
+            if player.poll() is None:
+                player.kill()
+        played = player.communicate(timeout=EXIT_TIMEOUT_S)[0]
+        assert player.returncode == 0, played
+        assert f'published {len(bag_stamps)} inputs' in played, played
+        last = max(conversions.stamp_to_ns(m.header.stamp) for m in harness.imu)
+        harness.wait_for_stamp(last)
+        assert harness.spin_until(lambda: all(last in v for v in harness.vectors.values()),
+                                  OUTPUT_TIMEOUT_S)
+    stamps, rates = outputs(harness)
+    # best effort: a few inputs may be lost; the node's outputs name those it integrated
+    assert len(stamps) >= 0.8 * len(bag_stamps), f'{len(stamps)} of {len(bag_stamps)}'
+    assert set(stamps.tolist()) <= set(bag_stamps) and np.all(np.diff(stamps) > 0)
+    # /clock carries the recorded stamps, in order (best effort too)
+    assert set(ticks) <= set(bag_stamps) and ticks == sorted(ticks)
+    assert len(ticks) >= 0.8 * len(bag_stamps)
+    # The node integrates from the stamps, so the offline node fed the delivered inputs gives
+    # the same outputs bit for bit: no tolerance (wall-clock jitter does not enter).
+    reference = offline_node.OfflineNode(config, params, initial)
+    expected = []
+    for ns in stamps.tolist():
+        imu = reference.imu(recorded[topics.INPUT_IMU][ns])[0]
+        expected.append((imu.angular_velocity.x, imu.angular_velocity.y))
+    np.testing.assert_array_equal(rates, expected)
+    # Up to the first lost input the outputs are those recorded in the bag.
+    delivered = 0
+    while delivered < len(stamps) and stamps[delivered] == bag_stamps[delivered]:
+        delivered += 1
+    assert delivered > 0, (stamps[:5], bag_stamps[:5])
+    heard = {conversions.stamp_to_ns(m.header.stamp): m for m in harness.imu}
+    for ns in bag_stamps[:delivered]:
+        want, got = recorded['/gyro/imu'][ns], heard[ns]
+        assert (got.angular_velocity.x, got.angular_velocity.y) == (
+            want.angular_velocity.x, want.angular_velocity.y)
+        v, w = harness.vectors['tilt'][ns].vector, recorded['/gyro/tilt'][ns].vector
+        assert (v.x, v.y, v.z) == (w.x, w.y, w.z)

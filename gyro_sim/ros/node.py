@@ -62,6 +62,8 @@ from gyro_sim.ros import conversions, parameters
 from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LOOPBACK_RANGE
 
 DIAGNOSTICS_PERIOD_S = 1.0
+#: Inputs taken from the queue in one callback at most (bounds the diagnostics delay).
+MAX_DRAINED = 50
 WARN_THROTTLE_S = 1.0
 LATENCY_WINDOW = 10000  # callbacks kept for the latency percentiles
 
@@ -108,7 +110,8 @@ class GyroNode(Node):
             (Imu, 'gyro/imu'), (Vector3Stamped, 'gyro/tilt'),
             (Vector3Stamped, 'gyro/quadrature'), (Vector3Stamped, 'gyro/rate_error')))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(Imu, 'substrate/imu', self._on_imu, qos_profile_sensor_data)
+        self._imu_sub = self.create_subscription(Imu, 'substrate/imu', self._on_imu,
+                                                 qos_profile_sensor_data)
         self.create_subscription(Twist, 'substrate/twist', self._on_twist,
                                  qos_profile_sensor_data)
         self.create_subscription(TwistStamped, 'substrate/twist_stamped',
@@ -179,6 +182,17 @@ class GyroNode(Node):
             throttle_duration_sec=WARN_THROTTLE_S)
 
     def _on_imu(self, msg: Imu) -> None:
+        self._handle_imu(msg)
+        # The executor costs about as much per message as the model: when inputs have queued
+        # up behind one, take them here, in order, instead of one executor wake-up each.
+        for _ in range(MAX_DRAINED):
+            with self._imu_sub.handle:
+                taken = self._imu_sub.handle.take_message(Imu, False)
+            if taken is None:
+                break
+            self._handle_imu(taken[0])
+
+    def _handle_imu(self, msg: Imu) -> None:
         start = time.perf_counter_ns()
         received = self.get_clock().now().nanoseconds
         t_ns, w, f = conversions.imu_input(msg)

@@ -17,8 +17,8 @@ setup(
         (f'share/{package_name}/config', glob('config/*.yaml')),
     ],
     install_requires=['numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
-    # Never tests_require: the setuptools colcon pins ignores it, and colcon then runs
-    # unittest instead of pytest and finds no tests.
+    # Test dependencies go in extras_require, never in the old tests-require keyword: the
+    # setuptools colcon pins ignores that one, and colcon then runs unittest and finds no tests.
     extras_require={'test': ['pytest', 'sympy'], 'plot': ['matplotlib']},
     zip_safe=True,
     maintainer='gyro_sim developers',

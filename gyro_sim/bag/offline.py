@@ -1,7 +1,7 @@
 """
 What ``gyro_node`` does with each input message, without ROS transport: the offline node.
 
-:class:`OfflineNode` applies the node's rules to ``sensor_msgs/Imu`` inputs in the order
+:class:`OfflineNode` applies the node's rules to its inputs in the order
 given (the rejections, the mounting, the time origin at the first accepted stamp, the output
 decimation, the covariances) and returns the output messages the node would publish, built
 by the node's own conversions. ``gyro-sim simulate --out run.mcap`` and ``gyro-sim replay``
@@ -13,7 +13,7 @@ from collections import Counter
 from collections.abc import Callable
 import json
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from rclpy.qos import qos_profile_sensor_data
@@ -35,54 +35,89 @@ def default_parameters() -> dict[str, Any]:
     return {name: parameters.SPECS[name][0] for name in parameters.RECORDED}
 
 
+class Step(NamedTuple):
+    """What one input message did: rejected (``reason``) or accepted (``reading``)."""
+
+    reason: str | None          # why it was rejected, None if accepted
+    t_ns: int                   # its time: header stamp, or receive time for plain Twist
+    gap_s: float | None         # time since the previous accepted input, None for the first
+    reading: Reading | None     # the sensor reading, None if rejected
+    outputs: tuple | None       # (imu, tilt, quadrature, rate_error), None if rejected or
+                                # decimated; refilled on the next call: use them first
+
+
 class OfflineNode:
-    """The node's processing of Imu inputs; see the module docstring."""
+    """The node's processing of its inputs; see the module docstring."""
 
     def __init__(self, config: Config, params: dict[str, Any],
                  initial: np.ndarray | None = None) -> None:
-        self.params = params
         self.emulator = Emulator(config, params['model'],
                                  rate_range=params['rate_range'] or math.inf, initial=initial)
-        self.mounting = conversions.Mounting(params['mounting_rpy'], params['lever_arm'],
-                                             params['up_axis'], params['twist_linear'])
+        self.apply(params)
         self._messages = conversions.OutputMessages()
-        rate = params['output_rate']
-        self._out_period_ns = round(1e9 / rate) if rate > 0 else 0
         self._t0_ns: int | None = None
         self._last_ns: int | None = None
         self._last_out_ns: int | None = None
         self.rejected: Counter[str] = Counter()
         self.last_reading: Reading | None = None
 
-    def imu(self, msg: Imu) -> tuple | None:
-        """
-        Process one Imu input.
+    def apply(self, params: dict[str, Any]) -> None:
+        """Take (new) parameter values: mounting, range, output rate, frame, covariance."""
+        self.params = params
+        self.mounting = conversions.Mounting(params['mounting_rpy'], params['lever_arm'],
+                                             params['up_axis'], params['twist_linear'])
+        self.emulator.rate_range = params['rate_range'] or math.inf
+        rate = params['output_rate']
+        self._out_period_ns = round(1e9 / rate) if rate > 0 else 0
 
-        :returns: ``(imu, tilt, quadrature, rate_error)`` messages to publish (refilled on the
-            next call: serialize them first), or None when the input is rejected or decimated
+    def process(self, source: str, msg, received_ns: int) -> Step:
         """
-        t_ns, w, f = conversions.imu_input(msg)
-        reason = conversions.input_problem(w, f, conversions.MAX_INPUT_FORCE)
-        if reason is None and msg.header.frame_id == '':
+        Apply the node's rules to one input of ``source`` (``imu``, ``twist_stamped``, ``twist``).
+
+        Rejected: non-finite or absurd values, an empty frame_id, a time that does not
+        increase; the state is then unchanged. Plain Twist has no stamp: ``received_ns`` is
+        its time.
+        """
+        frame_id = None
+        if source == 'imu':
+            t_ns, w, f = conversions.imu_input(msg)
+            reason = conversions.input_problem(w, f, conversions.MAX_INPUT_FORCE)
+            frame_id = msg.header.frame_id
+        else:
+            if source == 'twist_stamped':
+                t_ns, w, v = conversions.twist_stamped_input(msg)
+                frame_id = msg.header.frame_id
+            else:
+                (w, v), t_ns = conversions.twist_input(msg), received_ns
+            reason = conversions.input_problem(w, v, conversions.MAX_INPUT_SPEED)
+        if reason is None and frame_id == '':
             reason = 'empty frame_id'
         if reason is None and self._last_ns is not None and t_ns <= self._last_ns:
             reason = 'stamp not increasing'
         if reason:
             self.rejected[reason] += 1
-            return None
+            return Step(reason, t_ns, None, None, None)
+        if source != 'imu':
+            f = self.mounting.twist_force(t_ns, w, v)
         w_e, f_e = self.mounting.to_sensor(t_ns, w, f)
         if self._t0_ns is None:
             self._t0_ns = t_ns
         reading = self.emulator.update((t_ns - self._t0_ns) * 1e-9, w_e, f_e)
+        gap = None if self._last_ns is None else (t_ns - self._last_ns) * 1e-9
         self._last_ns = t_ns
         self.last_reading = reading
         if (self._out_period_ns and self._last_out_ns is not None
                 and t_ns - self._last_out_ns < self._out_period_ns):
-            return None
+            return Step(None, t_ns, gap, reading, None)
         self._last_out_ns = t_ns
-        return self._messages.fill(reading, t_ns, self.params['frame_id'],
-                                   conversions.rate_variance(self.params['rate_stddev'],
-                                                             reading))
+        outputs = self._messages.fill(reading, t_ns, self.params['frame_id'],
+                                      conversions.rate_variance(self.params['rate_stddev'],
+                                                                reading))
+        return Step(None, t_ns, gap, reading, outputs)
+
+    def imu(self, msg: Imu) -> tuple | None:
+        """Process one Imu input; return its output messages, None if rejected or decimated."""
+        return self.process('imu', msg, 0).outputs
 
 
 def open_recording(path, config: Config, params: dict[str, Any], initial: np.ndarray,

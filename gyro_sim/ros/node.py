@@ -56,7 +56,7 @@ from gyro_sim.bag import offline, topics
 from gyro_sim.bag.writer import BagWriter
 from gyro_sim.errors import ConfigError, GyroSimError
 from gyro_sim.model import slow
-from gyro_sim.model.emulator import Emulator, Reading
+from gyro_sim.model.emulator import Reading
 from gyro_sim.model.params import load_config
 from gyro_sim.ros import conversions, parameters
 from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LOOPBACK_RANGE
@@ -83,17 +83,12 @@ class GyroNode(Node):
             self.config = load_config(values['config_file'])
         except ConfigError as error:
             raise ConfigError(f'parameter config_file: {error}') from None
-        self.emulator = Emulator(self.config, values['model'],
-                                 rate_range=values['rate_range'] or math.inf)
-        self._apply(values)
-        self._messages = conversions.OutputMessages()
+        # The processing of each input, shared with the offline tools (one code path).
+        self.processor = offline.OfflineNode(self.config, values)
+        self.params = values
         self._warm_up()
-        self._t0_ns: int | None = None  # the first accepted stamp: the model's time origin
-        self._last_ns: int | None = None
-        self._last_out_ns: int | None = None
         self._last_reading: Reading | None = None
         self._inputs: Counter[str] = Counter()
-        self._rejected: Counter[str] = Counter()
         self._outputs = 0
         self._gaps = 0
         self._longest_gap = 0.0
@@ -144,21 +139,14 @@ class GyroNode(Node):
     def _warm_up(self) -> None:
         # The first steps load compiled kernels (~20 ms): do them on a copy, not on the
         # first inputs, which would otherwise overflow the sensor-data queue.
-        spare = copy.deepcopy(self.emulator)
+        spare = copy.deepcopy(self.processor.emulator)
+        messages = conversions.OutputMessages()
         for k in range(3):
             reading = spare.update(k * 1e-3, np.zeros(3), conversions.STANDARD_GRAVITY
                                    * np.array(conversions.UP_AXES['+z']))
-            self._messages.fill(reading, k, 'warm_up', 1.0)
+            messages.fill(reading, k, 'warm_up', 1.0)
 
     # parameters -------------------------------------------------------------------------
-
-    def _apply(self, values: dict) -> None:
-        self.params = values
-        self.mounting = conversions.Mounting(values['mounting_rpy'], values['lever_arm'],
-                                             values['up_axis'], values['twist_linear'])
-        self.emulator.rate_range = values['rate_range'] or math.inf
-        rate = values['output_rate']
-        self._out_period_ns = round(1e9 / rate) if rate > 0 else 0
 
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         for param in params:
@@ -168,15 +156,15 @@ class GyroNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_parameters_set(self, params: list[Parameter]) -> None:
-        self._apply(parameters.values(self))
+        self.params = parameters.values(self)
+        self.processor.apply(self.params)
         self.get_logger().info('parameters set: ' + ', '.join(
             f'{p.name}={p.value}' for p in params))
 
     # inputs -----------------------------------------------------------------------------
 
     def _reject(self, reason: str, source: str) -> None:
-        self._rejected[reason] += 1
-        total = sum(self._rejected.values())
+        total = sum(self.processor.rejected.values())  # the processor counts by reason
         self.get_logger().warning(
             f'rejected an input on substrate/{source}: {reason} ({total} so far)',
             throttle_duration_sec=WARN_THROTTLE_S)
@@ -193,67 +181,37 @@ class GyroNode(Node):
             self._handle_imu(taken[0])
 
     def _handle_imu(self, msg: Imu) -> None:
-        start = time.perf_counter_ns()
-        received = self.get_clock().now().nanoseconds
-        t_ns, w, f = conversions.imu_input(msg)
-        self._step(msg, 'imu', msg.header.frame_id, t_ns, w, f, None, start, received)
+        self._step('imu', msg)
 
     def _on_twist_stamped(self, msg: TwistStamped) -> None:
-        start = time.perf_counter_ns()
-        received = self.get_clock().now().nanoseconds
-        t_ns, w, v = conversions.twist_stamped_input(msg)
-        self._step(msg, 'twist_stamped', msg.header.frame_id, t_ns, w, None, v, start,
-                   received)
+        self._step('twist_stamped', msg)
 
     def _on_twist(self, msg: Twist) -> None:
-        start = time.perf_counter_ns()
-        received = self.get_clock().now().nanoseconds
-        w, v = conversions.twist_input(msg)
-        self._step(msg, 'twist', None, received, w, None, v, start, received)
+        self._step('twist', msg)
 
-    def _step(self, msg, source: str, frame_id: str | None, t_ns: int, w: np.ndarray,
-              f: np.ndarray | None, v: np.ndarray | None, start_ns: int,
-              received_ns: int) -> None:
+    def _step(self, source: str, msg) -> None:
+        start_ns = time.perf_counter_ns()
+        received_ns = self.get_clock().now().nanoseconds
         self._inputs[source] += 1
-        if f is not None:
-            reason = conversions.input_problem(w, f, conversions.MAX_INPUT_FORCE)
-        else:
-            reason = conversions.input_problem(w, v, conversions.MAX_INPUT_SPEED)
-        if reason is None and frame_id == '':
-            reason = 'empty frame_id'
-        if reason is None and self._last_ns is not None and t_ns <= self._last_ns:
-            reason = 'stamp not increasing'
-        if reason:
-            self._reject(reason, source)
+        step = self.processor.process(source, msg, received_ns)
+        if step.reason:
+            self._reject(step.reason, source)
             return
         if self._recorder is not None:
-            self._recorder.write(topics.NODE_INPUTS[source][0], msg, received_ns, t_ns)
-        if f is None:
-            f = self.mounting.twist_force(t_ns, w, v)
-        w_e, f_e = self.mounting.to_sensor(t_ns, w, f)
-        if self._t0_ns is None:
-            self._t0_ns = t_ns
-        reading = self.emulator.update((t_ns - self._t0_ns) * 1e-9, w_e, f_e)
-        if self._last_ns is not None:
-            gap = (t_ns - self._last_ns) * 1e-9
-            self._window[0] += gap
-            if gap > self.params['max_gap']:
+            self._recorder.write(topics.NODE_INPUTS[source][0], msg, received_ns, step.t_ns)
+        if step.gap_s is not None:
+            self._window[0] += step.gap_s
+            if step.gap_s > self.params['max_gap']:
                 self._gaps += 1
-                self._longest_gap = max(self._longest_gap, gap)
-        self._last_ns = t_ns
-        self._track(reading)
-        if (not self._out_period_ns or self._last_out_ns is None
-                or t_ns - self._last_out_ns >= self._out_period_ns):
-            self._last_out_ns = t_ns
-            messages = self._messages.fill(
-                reading, t_ns, self.params['frame_id'],
-                conversions.rate_variance(self.params['rate_stddev'], reading))
+                self._longest_gap = max(self._longest_gap, step.gap_s)
+        self._track(step.reading)
+        if step.outputs is not None:
             # A publish costs about 0.1 ms here even with no subscriber: skip unheard topics.
-            for pub, out in zip(self._pubs, messages):
+            for pub, out in zip(self._pubs, step.outputs):
                 if pub.get_subscription_count():
                     pub.publish(out)
             if self._recorder is not None:
-                offline.write_outputs(self._recorder, messages, received_ns)
+                offline.write_outputs(self._recorder, step.outputs, received_ns)
             self._outputs += 1
         elapsed = time.perf_counter_ns() - start_ns
         self._latency_ns.append(elapsed)
@@ -295,8 +253,8 @@ class GyroNode(Node):
         }
         for source in ('imu', 'twist', 'twist_stamped'):
             values[f'inputs {source}'] = str(self._inputs[source])
-        values['rejected'] = str(sum(self._rejected.values()))
-        for reason, count in sorted(self._rejected.items()):
+        values['rejected'] = str(sum(self.processor.rejected.values()))
+        for reason, count in sorted(self.processor.rejected.items()):
             values[f'rejected {reason}'] = str(count)
         for fault, count in sorted(self._fault_events.items()):
             values[f'fault events {fault}'] = str(count)
@@ -304,7 +262,7 @@ class GyroNode(Node):
             level, message = DiagnosticStatus.ERROR, 'sensor fault: ' + ', '.join(faults)
         elif self._validity:
             level, message = DiagnosticStatus.WARN, 'outside the slow model regime'
-        elif self._rejected or self._gaps:
+        elif self.processor.rejected or self._gaps:
             level, message = DiagnosticStatus.WARN, 'inputs rejected or gaps seen'
         else:
             level, message = DiagnosticStatus.OK, 'ok'

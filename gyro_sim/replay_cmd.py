@@ -27,7 +27,7 @@ from pathlib import Path
 import sys
 import time
 
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 import numpy as np
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu
@@ -124,8 +124,13 @@ def _setup(reader: BagReader):
     return config, params, initial
 
 
+#: Message class of each input type.
+INPUT_TYPES = {topics.IMU_TYPE: Imu, 'geometry_msgs/msg/Twist': Twist,
+               'geometry_msgs/msg/TwistStamped': TwistStamped}
+
+
 def _check_message(reader: BagReader, message: BagMessage) -> None:
-    expected = topics.ALL_TOPICS[message.topic]
+    expected = topics.REPLAYED_TOPICS[message.topic]
     if message.type_name is None:
         raise BagError(f'{reader.path}: topic {message.topic} has no schema (expected '
                        f'{expected})')
@@ -196,36 +201,37 @@ def run(args: argparse.Namespace) -> int:
         with Progress('replay') as progress:
             for message in reader.messages():
                 progress(reader.position / max(reader.size, 1))
-                if message.topic not in topics.ALL_TOPICS:
+                if message.topic not in topics.REPLAYED_TOPICS:
                     if message.topic not in skipped:
                         skipped.add(message.topic)
-                        why = ('replay re-runs /substrate/imu inputs only'
-                               if message.topic in dict(topics.NODE_INPUTS.values())
-                               else 'not an input or output of gyro_node')
                         print(f'gyro-sim: warning: {args.bag}: skipping topic {message.topic} '
-                              f'({message.type_name}): {why}', file=sys.stderr)
+                              f'({message.type_name}): not an input or output of gyro_node',
+                              file=sys.stderr)
                     continue
                 _check_message(reader, message)
                 if node is None:
                     config, params, initial = _setup(reader)
                     node = offline.OfflineNode(config, params, initial)
                     if out is not None and out.suffix == '.mcap':
-                        writer = offline.open_recording(out, config, params, initial,
-                                                        f'gyro-sim replay {args.bag}')
+                        writer = offline.open_recording(
+                            out, config, params, initial, f'gyro-sim replay {args.bag}',
+                            dict(topics.NODE_INPUTS.values()))
                 if message.topic in topics.OUTPUT_TOPICS:
                     if args.check:
                         kind = Imu if message.type_name == topics.IMU_TYPE else Vector3Stamped
                         msg = _decode(reader, message, kind)
                         comparisons[message.topic].add(0, message.publish_time, _values(msg))
                     continue
-                msg = _decode(reader, message, Imu)
+                msg = _decode(reader, message, INPUT_TYPES[message.type_name])
                 inputs += 1
-                outputs = node.imu(msg)
+                # the node's receive time is the log time (plain Twist: also its stamp)
+                outputs = node.process(topics.INPUT_SOURCES[message.topic], msg,
+                                       message.log_time).outputs
                 stamp = message.publish_time
                 first_ns = stamp if first_ns is None else first_ns
                 last_ns = stamp
                 if writer is not None:
-                    writer.write_serialized(topics.INPUT_IMU, message.data, message.log_time,
+                    writer.write_serialized(message.topic, message.data, message.log_time,
                                             message.publish_time)
                 if outputs is None:
                     continue
@@ -240,7 +246,7 @@ def run(args: argparse.Namespace) -> int:
             writer.close()
     wall = time.perf_counter() - start
     if node is None:
-        raise BagError(f'{args.bag}: no /substrate/imu input or gyro_sim output to replay')
+        raise BagError(f'{args.bag}: no gyro_node input or output to replay')
     if out is not None and out.suffix == '.csv':
         write_csv(out, reading_table(readings))
     duration = (last_ns - first_ns) * 1e-9 if first_ns is not None else 0.0

@@ -9,7 +9,7 @@ IMU_TYPE = 'sensor_msgs/msg/Imu'
 VECTOR3_STAMPED_TYPE = 'geometry_msgs/msg/Vector3Stamped'
 
 INPUT_IMU = '/substrate/imu'
-#: Inputs replay understands: topic -> message type.
+#: Inputs offline recordings (``gyro-sim simulate --out``) write: topic -> message type.
 INPUT_TOPICS: dict[str, str] = {INPUT_IMU: IMU_TYPE}
 #: Outputs in the order of ``OutputMessages.fill``: topic -> message type.
 OUTPUT_TOPICS: dict[str, str] = {
@@ -19,13 +19,17 @@ OUTPUT_TOPICS: dict[str, str] = {
     '/gyro/rate_error': VECTOR3_STAMPED_TYPE,
 }
 ALL_TOPICS: dict[str, str] = {**INPUT_TOPICS, **OUTPUT_TOPICS}
-#: Every input ``gyro_node`` records, by the source name of its callback: (topic, type).
-#: Replay re-runs only ``INPUT_TOPICS``; the twist inputs are recorded for other readers.
+#: Every input ``gyro_node`` records and replay re-runs, by source name: (topic, type).
 NODE_INPUTS: dict[str, tuple[str, str]] = {
     'imu': (INPUT_IMU, IMU_TYPE),
     'twist': ('/substrate/twist', 'geometry_msgs/msg/Twist'),
     'twist_stamped': ('/substrate/twist_stamped', 'geometry_msgs/msg/TwistStamped'),
 }
+
+#: Topic -> source name (``OfflineNode.process``) of every input replay re-runs.
+INPUT_SOURCES: dict[str, str] = {topic: source for source, (topic, _) in NODE_INPUTS.items()}
+#: Topic -> type of everything replay reads.
+REPLAYED_TOPICS: dict[str, str] = {**dict(NODE_INPUTS.values()), **OUTPUT_TOPICS}
 
 #: Names of the MCAP metadata records a recording carries.
 PARAMETERS_RECORD = 'gyro_sim/parameters'

@@ -27,7 +27,7 @@ import numpy as np
 from gyro_sim.model import electronics, integrate, slow
 from gyro_sim.model.inputs import linear_segment
 from gyro_sim.model.params import Config
-from gyro_sim.model.simulate import MODELS, SLOW_MAX_STEP_PERIODS
+from gyro_sim.model.simulate import MODELS
 
 
 @dataclass(frozen=True)
@@ -64,7 +64,7 @@ class Emulator:
         self._x0 = np.zeros(6) if initial is None else self._sc.state_from_si(initial)
         self._contact = config.device.gap / config.device.radius
         if model == 'slow':
-            self._slow = slow.SlowStepper(config, max_step_periods=SLOW_MAX_STEP_PERIODS)
+            self._slow = slow.SlowStepper(config)
         self._last = None  # (t, w, f) of the previous sample
         self._slopes = (np.zeros(3), np.zeros(3))  # input slopes over the last interval
         self._tilts = np.empty(4)

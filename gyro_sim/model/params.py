@@ -109,17 +109,17 @@ class Scaling:
         """Specific force (m/s^2) -> ``f / (R w_t^2)``."""
         return np.asarray(f, dtype=float) / (self.radius * self.w_t**2)
 
+    def _state_units(self) -> np.ndarray:
+        """SI size of one dimensionless unit of each state component."""
+        return np.array([1.0, self.w_t, 1.0, self.w_t, self.radius, self.radius * self.w_t])
+
     def state_to_si(self, x: np.ndarray) -> np.ndarray:
         """Dimensionless (alpha, alpha', beta, beta', zeta, zeta') -> SI (rad, rad/s, m, m/s)."""
-        x = np.asarray(x, dtype=float)
-        s = np.array([1.0, self.w_t, 1.0, self.w_t, self.radius, self.radius * self.w_t])
-        return x * s
+        return np.asarray(x, dtype=float) * self._state_units()
 
     def state_from_si(self, x: np.ndarray) -> np.ndarray:
         """SI (alpha, alpha_rate, beta, beta_rate, z, z_rate) -> dimensionless state."""
-        x = np.asarray(x, dtype=float)
-        s = np.array([1.0, self.w_t, 1.0, self.w_t, self.radius, self.radius * self.w_t])
-        return x / s
+        return np.asarray(x, dtype=float) / self._state_units()
 
 
 @dataclass(frozen=True)

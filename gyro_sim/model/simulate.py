@@ -20,8 +20,6 @@ from gyro_sim.model.inputs import Inputs
 from gyro_sim.model.params import Config
 
 MODELS = ('slow', 'cubic', 'full')
-#: Largest internal step of the slow flow, in drive periods.
-SLOW_MAX_STEP_PERIODS = 8.0
 
 
 @dataclass(frozen=True)
@@ -100,7 +98,7 @@ def _run_fast(config, model, tau_edges, segs, tau, x0, progress):
 
 def _run_slow(config, order, tau_edges, segs, tau, x0, progress):
     c = config.coeffs
-    stepper = slow.SlowStepper(config, order, SLOW_MAX_STEP_PERIODS)
+    stepper = slow.SlowStepper(config, order)
     x = stepper.initial(x0, segs[0][1:4])
     out = np.empty((len(tau), 6))
     out[0] = x

@@ -52,6 +52,8 @@ from gyro_sim.model.jit import jit
 from gyro_sim.model.params import Coeffs, Config
 
 ORDERS = ('floquet', 'first')
+#: Largest internal step of the slow flow, in drive periods.
+MAX_STEP_PERIODS = 8.0
 
 
 @dataclass(frozen=True)
@@ -407,7 +409,8 @@ class SlowStepper:
     once, so a step allocates nothing.
     """
 
-    def __init__(self, config: Config, order: str = 'floquet', max_step_periods: float = 8.0):
+    def __init__(self, config: Config, order: str = 'floquet',
+                 max_step_periods: float = MAX_STEP_PERIODS):
         self.flow = slow_flow(config, order)
         self.c = config.coeffs
         self.max_step = max_step_periods * self.flow.period

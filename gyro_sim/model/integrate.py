@@ -40,8 +40,8 @@ STEPS_PER_PERIOD = 24
 # The kernels select the equations of motion by an index rather than taking them as a function
 # argument or closing over them: numba caches neither of those across processes.
 @jit
-def rhs(model, tau, x, seg, c, out):
-    """First-order form ``x' = (alpha', alpha'', beta', beta'', zeta', zeta'')``."""
+def derivatives(model, tau, x, seg, c):
+    """First-order form ``x' = (alpha', alpha'', beta', beta'', zeta', zeta'')``, a tuple."""
     dt = tau - seg[0]
     om = (seg[1] + seg[4] * dt, seg[2] + seg[5] * dt, seg[3] + seg[6] * dt)
     om_dot = (seg[4], seg[5], seg[6])
@@ -50,7 +50,13 @@ def rhs(model, tau, x, seg, c, out):
         a, b, z = full.accelerations(tau, x, om, om_dot, f3, c)
     else:
         a, b, z = cubic.accelerations(tau, x, om, om_dot, f3, c)
-    out[0], out[1], out[2], out[3], out[4], out[5] = x[1], a, x[3], b, x[5], z
+    return x[1], a, x[3], b, x[5], z
+
+
+@jit
+def rhs(model, tau, x, seg, c, out):
+    """:func:`derivatives` into the array ``out`` (6)."""
+    out[0], out[1], out[2], out[3], out[4], out[5] = derivatives(model, tau, x, seg, c)
 
 
 @jit
@@ -68,7 +74,9 @@ def advance(model, x, tau0, tau1, seg, c, steps_per_period, rk_a, rk_b, rk_c, k,
                 for r in range(s):
                     acc += rk_a[s, r] * k[r, m]
                 y[m] = x[m] + h * acc
-            rhs(model, tau + rk_c[s] * h, y, seg, c, k[s])
+            # into k[s] by index: a row view would cost a reference count per stage
+            k[s, 0], k[s, 1], k[s, 2], k[s, 3], k[s, 4], k[s, 5] = derivatives(
+                model, tau + rk_c[s] * h, y, seg, c)
         for m in range(6):
             acc = 0.0
             for s in range(stages):

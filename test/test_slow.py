@@ -172,3 +172,25 @@ def test_validity_diagnostic_names_what_leaves_the_regime(default):
     kanso = load_config('kanso2004')
     assert any('first-order closed form' in r
                for r in slow.validity(kanso, 1.0, 1e-3, order='first'))
+
+
+def test_run_is_step_interval_by_interval_bit_for_bit(default):
+    stepper = slow.SlowStepper(default)
+    sc = default.scaling
+    rng = np.random.default_rng(2)
+    t = np.cumsum(1e-3 * (0.8 + 0.4 * rng.random(41)))  # jittered 1 kHz stamps
+    tau = sc.w_t * (t - t[0])
+    segs = np.array([[tau[i], *rng.normal(0.0, 1e-4, 3), *rng.normal(0.0, 1e-8, 3),
+                      -4e-6, 1e-9 * rng.normal()] for i in range(40)])
+    x0 = stepper.initial(np.array([1e-3, 0.0, -5e-4, 2e-4, 1e-4, 0.0]), segs[0, 1:4])
+    x_one = x0.copy()
+    one = np.array([stepper.step(x_one, seg, tau[i], tau[i + 1]).copy()
+                    for i, seg in enumerate(segs)])
+    x_batch = x0.copy()
+    batch = stepper.run(x_batch, tau, segs)
+    assert np.all(np.isfinite(one))
+    assert np.array_equal(batch, one)
+    assert np.array_equal(x_batch, x_one)
+    assert np.abs(one[-1, :4] - one[0, :4]).max() > 1e-6  # the state moved
+    with pytest.raises(ValueError, match='edges'):
+        stepper.run(x_batch, tau[:-1], segs)

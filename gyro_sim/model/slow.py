@@ -377,6 +377,15 @@ def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step, mats, vecs):
 
 
 @jit
+def advance_many(x, tau, segs, l0, l3, k, nl, mu_z, max_step, mats, vecs, out):
+    """:func:`advance` over each ``[tau[i], tau[i+1]]`` under ``segs[i]``; ``out[i]``: after it."""
+    for i in range(segs.shape[0]):
+        advance(x, tau[i], tau[i + 1], segs[i], l0, l3, k, nl, mu_z, max_step, mats, vecs)
+        out[i] = x
+    return x
+
+
+@jit
 def tilt_signals(c, s, tau, seg, out):
     """
     Reconstruct the fast tilts ``(alpha, alpha', beta, beta')`` from slow state ``s`` at ``tau``.
@@ -427,6 +436,23 @@ class SlowStepper:
         advance(x, tau0, tau1, seg, f.l0, f.l3, f.k, f.nl, self.c.mu_z, self.max_step,
                 self._mats, self._vecs)
         return x
+
+    def run(self, x: np.ndarray, tau: np.ndarray, segs: np.ndarray) -> np.ndarray:
+        """
+        Advance ``x`` in place through ``[tau[i], tau[i+1]]`` under ``segs[i]``, in one call.
+
+        The batch form of :meth:`step` (one compiled loop, the same kernel): bit for bit the
+        states that ``step`` gives interval by interval. Returns them, (len(segs), 6).
+        """
+        segs = np.ascontiguousarray(segs, dtype=float)
+        tau = np.ascontiguousarray(tau, dtype=float)
+        if tau.shape != (len(segs) + 1,):
+            raise ValueError(f'tau needs len(segs) + 1 = {len(segs) + 1} edges, got {tau.shape}')
+        out = np.empty((len(segs), 6))
+        f = self.flow
+        advance_many(x, tau, segs, f.l0, f.l3, f.k, f.nl, self.c.mu_z, self.max_step,
+                     self._mats, self._vecs, out)
+        return out
 
 
 def validity(config: Config, max_rate: float, max_tilt: float,

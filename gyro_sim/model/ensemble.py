@@ -1,0 +1,125 @@
+"""
+Monte Carlo over devices: N configurations with parameter spreads through the slow model at once.
+
+:func:`spread` draws the devices, :func:`run` feeds them all the same input samples, as N
+:class:`gyro_sim.model.emulator.Emulator` instances (slow model) fed sample by sample would,
+but in one compiled loop: each device's slow flow and calibration are built once (that is its
+fixed cost), then :func:`gyro_sim.model.slow.advance_many` steps every device through every
+interval without a Python call per sample. The amplitudes equal the emulators' bit for bit;
+the rate estimates are the same gains applied as arrays (equal to round-off). Contact and
+over-range faults are not applied: a Monte Carlo wants the raw estimates.
+"""
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+
+from gyro_sim.model import electronics, slow
+from gyro_sim.model.jit import jit
+from gyro_sim.model.params import Config, config_from_dict, Scaling
+
+
+def spread(config: Config, sigma: dict[str, float], n: int, seed: int = 0) -> list[Config]:
+    """
+    Draw ``n`` devices around ``config``: each device parameter in ``sigma`` times ``1 + s z``.
+
+    ``sigma`` maps a device parameter of the configuration file (e.g. ``q_tilt``,
+    ``spring_stiffness``) to its relative standard deviation ``s``; ``z`` is standard normal
+    (``numpy.random.default_rng(seed)``), drawn independently per parameter and device. Only
+    the named parameters change (a spread of ``mass`` leaves the inertias as given). Each
+    device is validated like a configuration file; the drive keeps its setting (tuned to each
+    device when ``frequency_hz`` is None).
+    """
+    base = config.to_dict()
+    for name in sigma:
+        if base['device'].get(name) is None:
+            raise ValueError(f'{name!r} is not a set device parameter')
+    rng = np.random.default_rng(seed)
+    draws = {name: base['device'][name] * (1.0 + s * rng.standard_normal(n))
+             for name, s in sigma.items()}
+    configs = []
+    for i in range(n):
+        data = copy.deepcopy(base)
+        data['device'].update({name: float(v[i]) for name, v in draws.items()})
+        configs.append(config_from_dict(data, source=f'{config.source} (device {i})'))
+    return configs
+
+
+def linear_segments(scaling: Scaling, t: np.ndarray, w: np.ndarray,
+                    f: np.ndarray) -> np.ndarray:
+    """
+    Segments between consecutive samples, (n - 1, 9): the array form of ``linear_segment``.
+
+    Sample ``i`` (time ``t[i] - t[0]``, rate ``w[i]``, force ``f[i]``) starts segment ``i``
+    with the slopes to sample ``i + 1``, exactly as :meth:`Emulator.update` builds them (the
+    same floating-point operations, so the same bits).
+    """
+    dt = (t[1:] - t[:-1])[:, None]
+    w_dot = (w[1:] - w[:-1]) / dt
+    f_dot = (f[1:] - f[:-1]) / dt
+    w_t = scaling.w_t
+    w_t2 = w_t**2
+    force = scaling.radius * w_t2
+    return np.column_stack([w_t * (t[:-1] - t[0]), w[:-1] / w_t, w_dot / w_t2,
+                            f[:-1, 2] / force, f_dot[:, 2] / force / w_t])
+
+
+@dataclass(frozen=True)
+class Batch:
+    """Readings of N devices at the n input times: amplitudes (rad) and rate estimates."""
+
+    t: np.ndarray     # (n,) s
+    z1: np.ndarray    # (N, n) complex: beta against the drive (axis 1)
+    z2: np.ndarray    # (N, n) complex: alpha against the drive (axis 2)
+    rate: np.ndarray  # (N, n, 2) rad/s, calibrated estimates of Om1, Om2
+
+
+@jit
+def _advance_devices(x, tau, segs, l0, l3, k, nl, mu_z, max_step, mats, vecs, out):
+    for d in range(x.shape[0]):
+        slow.advance_many(x[d], tau[d], segs[d], l0[d], l3[d], k[d], nl[d], mu_z[d],
+                          max_step[d], mats, vecs, out[d])
+
+
+def run(configs: list[Config], t: np.ndarray, w: np.ndarray, f: np.ndarray) -> Batch:
+    """
+    Run every device of ``configs`` (slow model, at rest) on the same input samples.
+
+    :param configs: the devices (e.g. from :func:`spread`)
+    :param t: sample times (s), increasing; the first is the time origin and drive phase 0
+    :param w: (n, 3) rates (rad/s), sensor frame
+    :param f: (n, 3) specific forces (m/s^2), sensor frame
+    :returns: the readings of each device at each sample
+    """
+    t = np.asarray(t, dtype=float)
+    w = np.asarray(w, dtype=float)
+    f = np.asarray(f, dtype=float)
+    if t.ndim != 1 or len(t) < 2 or np.any(np.diff(t) <= 0):
+        raise ValueError('t must be at least two increasing times')
+    if w.shape != (len(t), 3) or f.shape != (len(t), 3):
+        raise ValueError(f'w and f must be ({len(t)}, 3), got {w.shape} and {f.shape}')
+    n_dev = len(configs)
+    steppers = [slow.SlowStepper(config) for config in configs]
+    gains = [electronics.calibrate(config) for config in configs]
+    segs = np.stack([linear_segments(config.scaling, t, w, f) for config in configs])
+    tau = np.stack([config.scaling.w_t * (t - t[0]) for config in configs])
+    x = np.stack([s.initial(np.zeros(6), config.scaling.rate(w[0]))
+                  for s, config in zip(steppers, configs)])
+    states = np.empty((n_dev, len(t), 6))
+    states[:, 0] = x
+    flows = [s.flow for s in steppers]
+    _advance_devices(x, tau, segs, np.stack([fl.l0 for fl in flows]),
+                     np.stack([fl.l3 for fl in flows]), np.stack([fl.k for fl in flows]),
+                     np.stack([fl.nl for fl in flows]),
+                     np.array([config.coeffs.mu_z for config in configs]),
+                     np.array([s.max_step for s in steppers]), np.empty((4, 4, 4)),
+                     np.zeros((9, 4)), states[:, 1:])
+    z2 = states[:, :, 0] + 1j * states[:, :, 1]
+    z1 = states[:, :, 2] + 1j * states[:, :, 3]
+    g1 = np.array([g.g1 for g in gains])[:, None]
+    g2 = np.array([g.g2 for g in gains])[:, None]
+    p1 = z1 * np.conj(g1) / np.abs(g1)
+    p2 = z2 * np.conj(g2) / np.abs(g2)
+    rate = np.stack([p1.real / np.abs(g1), p2.real / np.abs(g2)], axis=-1)
+    return Batch(t=t, z1=z1, z2=z2, rate=rate)

@@ -28,7 +28,7 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
@@ -132,7 +132,7 @@ class Harness:
         self.context = Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node('test_gyro_node', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor = EventsExecutor(context=self.context)  # as gyro_node: cheap per message
         self.executor.add_node(self.node)
         self.pubs = {
             'imu': self.node.create_publisher(Imu, 'substrate/imu', qos_profile_sensor_data),

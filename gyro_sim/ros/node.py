@@ -15,14 +15,18 @@ state unchanged: non-finite fields, absurd magnitudes (``conversions.MAX_INPUT_*
 ``over range`` are sensor faults: the outputs saturate (the Emulator does it) and diagnostics
 are ERROR while one is active.
 
-``main()`` follows the Jazzy talker of ros2/demos. rclpy's default signal handlers cover
-SIGINT and SIGTERM: either one shuts the context down, spinning ends and the process exits
-with status 0. Outputs are published inside the input callback, so nothing is pending then.
-The executor is created before "gyro_node ready" is logged, because ``rclpy.spin()`` builds
-its executor on first use and fails with RCLError when a signal has already shut the context
-down. A signal that arrives while the executor waits can also surface as RCLError ("context
-is not valid") from ``spin()``: once the context is down that is the shutdown we asked for,
-not a failure. A bad parameter at start logs one error and exits with status 1.
+``main()`` spins rclpy's ``EventsExecutor`` (``rclpy.experimental``, in Jazzy since rclpy
+7.1.4): it costs about 0.17 ms of CPU per input message here against 0.6 ms for the
+``SingleThreadedExecutor``, whose Python wait-set rebuild per message would take most of a
+core at 1 kHz. It is spun with ``spin_once`` in a loop on ``rclpy.ok()``: its ``spin()``
+(rclpy 7.1.6, the wheels' version) stalled here, with no discovery and no callback.
+rclpy's default signal handlers cover SIGINT and SIGTERM: either one shuts the context down,
+the loop ends and the process exits with status 0. Outputs are published inside the input
+callback, so nothing is pending then. The executor is created before "gyro_node ready" is
+logged, so a signal that comes later finds it in place. A signal that arrives while the
+executor waits can surface as RCLError ("context is not valid"): once the context is down
+that is the shutdown we asked for, not a failure. A bad parameter at start logs one error
+and exits with status 1.
 
 Recording (``record`` parameter, an MCAP path): every accepted input, as received, on its
 topic, and every output reading (all four topics, heard or not), in the layout of
@@ -46,7 +50,8 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
@@ -62,8 +67,7 @@ from gyro_sim.ros import conversions, parameters
 from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LOOPBACK_RANGE
 
 DIAGNOSTICS_PERIOD_S = 1.0
-#: Inputs taken from the queue in one callback at most (bounds the diagnostics delay).
-MAX_DRAINED = 50
+SPIN_TIMEOUT_S = 0.1  # how often the spin loop looks at rclpy.ok() when no event comes
 WARN_THROTTLE_S = 1.0
 LATENCY_WINDOW = 10000  # callbacks kept for the latency percentiles
 
@@ -105,8 +109,7 @@ class GyroNode(Node):
             (Imu, 'gyro/imu'), (Vector3Stamped, 'gyro/tilt'),
             (Vector3Stamped, 'gyro/quadrature'), (Vector3Stamped, 'gyro/rate_error')))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self._imu_sub = self.create_subscription(Imu, 'substrate/imu', self._on_imu,
-                                                 qos_profile_sensor_data)
+        self.create_subscription(Imu, 'substrate/imu', self._on_imu, qos_profile_sensor_data)
         self.create_subscription(Twist, 'substrate/twist', self._on_twist,
                                  qos_profile_sensor_data)
         self.create_subscription(TwistStamped, 'substrate/twist_stamped',
@@ -170,17 +173,6 @@ class GyroNode(Node):
             throttle_duration_sec=WARN_THROTTLE_S)
 
     def _on_imu(self, msg: Imu) -> None:
-        self._handle_imu(msg)
-        # The executor costs about as much per message as the model: when inputs have queued
-        # up behind one, take them here, in order, instead of one executor wake-up each.
-        for _ in range(MAX_DRAINED):
-            with self._imu_sub.handle:
-                taken = self._imu_sub.handle.take_message(Imu, False)
-            if taken is None:
-                break
-            self._handle_imu(taken[0])
-
-    def _handle_imu(self, msg: Imu) -> None:
         self._step('imu', msg)
 
     def _on_twist_stamped(self, msg: TwistStamped) -> None:
@@ -291,7 +283,7 @@ def main(args: list[str] | None = None) -> int:
         rclpy.logging.get_logger('gyro_node').error(f'cannot start: {error}')
         rclpy.try_shutdown()
         return 1
-    executor = SingleThreadedExecutor()
+    executor = EventsExecutor()
     executor.add_node(node)
     try:
         if loopback_applied:
@@ -302,7 +294,8 @@ def main(args: list[str] | None = None) -> int:
         node.get_logger().info(
             f'gyro_node ready: model {p["model"]}, config {p["config_file"]}, '
             f'frame_id {p["frame_id"]}, output_rate {p["output_rate"]}')
-        executor.spin()
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RCLError:

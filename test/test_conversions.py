@@ -96,3 +96,15 @@ def test_output_messages_follow_rep_145_and_carry_the_reading():
     assert (tilt.vector.x, tilt.vector.y, tilt.vector.z) == tuple(reading.tilt)
     assert (quadrature.vector.x, quadrature.vector.y) == tuple(reading.quadrature)
     assert (error.vector.x, error.vector.y, error.vector.z) == (*reading.rate_error, 0.0)
+
+
+def test_rate_variance_is_the_parameter_squared_or_the_error_budget():
+    emulator = Emulator(load_config('default'))
+    g = np.array([0.0, 0.0, conversions.STANDARD_GRAVITY])
+    emulator.update(0.0, np.array([5.0, 0.0, 0.0]), g)
+    reading = emulator.update(1e-3, np.array([5.0, 0.0, 0.0]), g)
+    assert conversions.rate_variance(0.02, reading) == (0.02 * 0.02, 0.02 * 0.02)
+    budget = conversions.rate_variance(0.0, reading)
+    # 1 % of the rate read on E1; the E2 reading is near zero: the floor
+    assert budget[0] == pytest.approx((0.01 * abs(reading.rate[0])) ** 2, rel=1e-12)
+    assert abs(reading.rate[1]) < 1e-2 and budget[1] == conversions.MIN_RATE_STDDEV ** 2

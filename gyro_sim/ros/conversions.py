@@ -81,18 +81,20 @@ def twist_stamped_input(msg: TwistStamped) -> tuple[int, np.ndarray, np.ndarray]
     return stamp_to_ns(msg.header.stamp), w, v
 
 
-def input_problem(w: np.ndarray, other: np.ndarray, other_limit: float) -> str | None:
+def input_problem(w, other, other_limit: float) -> str | None:
     """
     Return why an input is rejected (None when it is fine).
 
-    :param w: the rate (rad/s)
-    :param other: the specific force (m/s^2) or the linear velocity (m/s)
+    :param w: the rate (rad/s), three numbers
+    :param other: the specific force (m/s^2) or the linear velocity (m/s), three numbers
     :param other_limit: the largest magnitude accepted for ``other``
     :returns: a short reason, also the diagnostics key of the count
     """
-    if not (np.all(np.isfinite(w)) and np.all(np.isfinite(other))):
+    # Scalar checks on Python floats: numpy's reductions cost ~40 us per input here.
+    values = np.asarray(w, dtype=float).tolist() + np.asarray(other, dtype=float).tolist()
+    if not all(map(math.isfinite, values)):
         return 'not finite'
-    if np.max(np.abs(w)) > MAX_INPUT_RATE or np.max(np.abs(other)) > other_limit:
+    if max(map(abs, values[:3])) > MAX_INPUT_RATE or max(map(abs, values[3:])) > other_limit:
         return 'absurd magnitude'
     return None
 
@@ -155,17 +157,18 @@ class Mounting:
         return w, f
 
 
-def rate_variance(rate_stddev: float, reading: Reading):
+def rate_variance(rate_stddev: float, reading: Reading) -> tuple[float, float]:
     """
-    Return the E1/E2 rate variance(s) of ``gyro/imu`` for ``reading``.
+    Return the E1 and E2 rate variances of ``gyro/imu`` for ``reading``.
 
     :param rate_stddev: the node's ``rate_stddev`` parameter (rad/s); 0 = the error budget,
         1 % of each rate read and at least ``MIN_RATE_STDDEV``
-    :returns: a number, or a pair for the error budget
+    :returns: (rad/s)^2 for E1 and E2
     """
     if rate_stddev > 0:
-        return rate_stddev * rate_stddev
-    return np.maximum(MODEL_RELATIVE_ERROR * np.abs(reading.rate), MIN_RATE_STDDEV) ** 2
+        return rate_stddev * rate_stddev, rate_stddev * rate_stddev
+    s1, s2 = (max(MODEL_RELATIVE_ERROR * abs(r), MIN_RATE_STDDEV) for r in reading.rate)
+    return s1 * s1, s2 * s2
 
 
 class OutputMessages:
@@ -187,17 +190,18 @@ class OutputMessages:
         self.rate_error = Vector3Stamped()
 
     def fill(self, reading: Reading, stamp_ns: int, frame_id: str,
-             rate_variance) -> tuple[Imu, Vector3Stamped, Vector3Stamped, Vector3Stamped]:
+             rate_variance: tuple[float, float],
+             ) -> tuple[Imu, Vector3Stamped, Vector3Stamped, Vector3Stamped]:
         """
         Return ``(imu, tilt, quadrature, rate_error)`` holding ``reading``.
 
         :param stamp_ns: the stamp of all four (the input stamp)
         :param frame_id: the sensor frame's name
-        :param rate_variance: (rad/s)^2 of the E1 and E2 rates, a number or a pair
+        :param rate_variance: (rad/s)^2 of the E1 and E2 rates
         """
         sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
         rate = reading.rate.tolist()
-        var = np.broadcast_to(np.asarray(rate_variance, dtype=float), (2,)).tolist()
+        var = [float(v) for v in rate_variance]
         imu = self.imu
         imu.header.stamp.sec, imu.header.stamp.nanosec = sec, nanosec
         imu.header.frame_id = frame_id

@@ -147,7 +147,7 @@ class GyroNode(Node):
         for k in range(3):
             reading = spare.update(k * 1e-3, np.zeros(3), conversions.STANDARD_GRAVITY
                                    * np.array(conversions.UP_AXES['+z']))
-            messages.fill(reading, k, 'warm_up', 1.0)
+            messages.fill(reading, k, 'warm_up', (1.0, 1.0))
 
     # parameters -------------------------------------------------------------------------
 

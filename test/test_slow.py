@@ -194,3 +194,21 @@ def test_run_is_step_interval_by_interval_bit_for_bit(default):
     assert np.abs(one[-1, :4] - one[0, :4]).max() > 1e-6  # the state moved
     with pytest.raises(ValueError, match='edges'):
         stepper.run(x_batch, tau[:-1], segs)
+
+
+def test_cached_exponentials_give_the_computed_ones_bit_for_bit(default):
+    # Regular 1 kHz stamps: tau differences are quantized, so few distinct steps h repeat.
+    stepper = slow.SlowStepper(default)
+    tau = default.scaling.w_t * (np.arange(201) / 1000.0)
+    seg = np.array([0.0, 1e-5, -2e-5, 0.0, 0.0, 0.0, 0.0, -4e-6, 0.0])
+    x_cached = stepper.initial(np.zeros(6), seg[1:4])
+    x_fresh = x_cached.copy()
+    fresh = slow.SlowStepper(default)
+    for i in range(200):
+        stepper.step(x_cached, seg, tau[i], tau[i + 1])
+        fresh._cache = slow.new_exp_cache()  # nothing remembered: computed every time
+        fresh.step(x_fresh, seg, tau[i], tau[i + 1])
+        assert np.array_equal(x_cached, x_fresh)
+    misses = stepper._cache[2][0]
+    assert 0 < misses < slow.EXP_CACHE_SIZE  # most of the 200 steps hit, and it never wrapped
+    assert np.isfinite(stepper._cache[0]).sum() == misses

@@ -76,10 +76,12 @@ class Batch:
 
 
 @jit
-def _advance_devices(x, tau, segs, l0, l3, k, nl, mu_z, max_step, mats, vecs, out):
+def _advance_devices(x, tau, segs, l0, l3, k, nl, mu_z, max_step, cache, mats, vecs, out):
+    hs = cache[0]
     for d in range(x.shape[0]):
+        hs[:] = np.nan  # the cached exponentials are those of the previous device's L0
         slow.advance_many(x[d], tau[d], segs[d], l0[d], l3[d], k[d], nl[d], mu_z[d],
-                          max_step[d], mats, vecs, out[d])
+                          max_step[d], cache, mats, vecs, out[d])
 
 
 def run(configs: list[Config], t: np.ndarray, w: np.ndarray, f: np.ndarray) -> Batch:
@@ -113,8 +115,8 @@ def run(configs: list[Config], t: np.ndarray, w: np.ndarray, f: np.ndarray) -> B
                      np.stack([fl.l3 for fl in flows]), np.stack([fl.k for fl in flows]),
                      np.stack([fl.nl for fl in flows]),
                      np.array([config.coeffs.mu_z for config in configs]),
-                     np.array([s.max_step for s in steppers]), np.empty((4, 4, 4)),
-                     np.zeros((9, 4)), states[:, 1:])
+                     np.array([s.max_step for s in steppers]), slow.new_exp_cache(),
+                     np.empty((2, 4, 4)), np.zeros((9, 4)), states[:, 1:])
     z2 = states[:, :, 0] + 1j * states[:, :, 1]
     z1 = states[:, :, 2] + 1j * states[:, :, 3]
     g1 = np.array([g.g1 for g in gains])[:, None]

@@ -54,6 +54,8 @@ from gyro_sim.model.params import Coeffs, Config
 ORDERS = ('floquet', 'first')
 #: Largest internal step of the slow flow, in drive periods.
 MAX_STEP_PERIODS = 8.0
+#: Internal steps whose ``exp(L0 h)`` a stepper remembers (regular stamps repeat a few h).
+EXP_CACHE_SIZE = 32
 
 
 @dataclass(frozen=True)
@@ -323,19 +325,46 @@ def _rates(seg, t, out):
 
 
 @jit
-def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step, mats, vecs):
+def _exponentials(l0, h, cache, mats):
+    """
+    ``(exp(L0 h/2), exp(L0 h))`` from ``cache``, computed into it on a miss.
+
+    ``cache = (hs (K,), exps (K, 2, 4, 4), cursor (1,) int)``: the last K steps ``h`` and
+    their exponentials (round robin), valid for this ``l0`` only. A hit returns exactly what
+    the computation would (the same function of the same ``h``); regular input stamps give
+    a few distinct ``h`` (``tau`` differences are quantized), so most calls hit.
+    """
+    hs, exps, cursor = cache
+    for i in range(hs.shape[0]):
+        if hs[i] == h:
+            return exps[i, 0], exps[i, 1]
+    i = cursor[0]
+    cursor[0] = (i + 1) % hs.shape[0]
+    _expm4(l0, 0.5 * h, exps[i, 0], mats[0], mats[1])
+    _expm4(l0, h, exps[i, 1], mats[0], mats[1])
+    hs[i] = h
+    return exps[i, 0], exps[i, 1]
+
+
+def new_exp_cache():
+    """Return an empty cache of :func:`_exponentials` (per slow flow)."""
+    return (np.full(EXP_CACHE_SIZE, np.nan), np.empty((EXP_CACHE_SIZE, 2, 4, 4)),
+            np.zeros(1, dtype=np.int64))
+
+
+@jit
+def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step, cache, mats, vecs):
     """
     Advance the slow state ``x = (a_c, a_s, b_c, b_s, zeta, zeta')`` in place to ``tau1``.
 
     Lawson RK4 (integrating factor ``exp(L0 h)`` exact, the perturbation by RK4) in equal
-    steps of at most ``max_step``; the bounce by its exact linear step. ``mats`` (4, 4, 4)
-    and ``vecs`` (9, 4) are scratch space, so a call allocates nothing.
+    steps of at most ``max_step``; the bounce by its exact linear step. ``cache`` (from
+    :func:`new_exp_cache`, for this ``l0``) keeps the exponentials of recent steps; ``mats``
+    (2, 4, 4) and ``vecs`` (9, 4) are scratch space, so a call allocates nothing.
     """
     n_steps = max(1, int(math.ceil((tau1 - tau0) / max_step - 1e-9)))
     h = (tau1 - tau0) / n_steps
-    e_half, e_full = mats[0], mats[1]
-    _expm4(l0, 0.5 * h, e_half, mats[2], mats[3])
-    _expm4(l0, h, e_full, mats[2], mats[3])
+    e_half, e_full = _exponentials(l0, h, cache, mats)
     k1, k2, k3, k4 = vecs[0], vecs[1], vecs[2], vecs[3]
     s, es, eh, y, om = vecs[4], vecs[5], vecs[6], vecs[7], vecs[8, :3]
     om_dot = seg[4:7]
@@ -377,10 +406,11 @@ def advance(x, tau0, tau1, seg, l0, l3, k, nl, mu_z, max_step, mats, vecs):
 
 
 @jit
-def advance_many(x, tau, segs, l0, l3, k, nl, mu_z, max_step, mats, vecs, out):
+def advance_many(x, tau, segs, l0, l3, k, nl, mu_z, max_step, cache, mats, vecs, out):
     """:func:`advance` over each ``[tau[i], tau[i+1]]`` under ``segs[i]``; ``out[i]``: after it."""
     for i in range(segs.shape[0]):
-        advance(x, tau[i], tau[i + 1], segs[i], l0, l3, k, nl, mu_z, max_step, mats, vecs)
+        advance(x, tau[i], tau[i + 1], segs[i], l0, l3, k, nl, mu_z, max_step, cache, mats,
+                vecs)
         out[i] = x
     return x
 
@@ -423,7 +453,8 @@ class SlowStepper:
         self.flow = slow_flow(config, order)
         self.c = config.coeffs
         self.max_step = max_step_periods * self.flow.period
-        self._mats = np.empty((4, 4, 4))
+        self._cache = new_exp_cache()
+        self._mats = np.empty((2, 4, 4))
         self._vecs = np.zeros((9, 4))
 
     def initial(self, x0: np.ndarray, om0: np.ndarray) -> np.ndarray:
@@ -434,7 +465,7 @@ class SlowStepper:
         """Advance the slow state ``x`` in place from ``tau0`` to ``tau1`` under ``seg``."""
         f = self.flow
         advance(x, tau0, tau1, seg, f.l0, f.l3, f.k, f.nl, self.c.mu_z, self.max_step,
-                self._mats, self._vecs)
+                self._cache, self._mats, self._vecs)
         return x
 
     def run(self, x: np.ndarray, tau: np.ndarray, segs: np.ndarray) -> np.ndarray:
@@ -451,7 +482,7 @@ class SlowStepper:
         out = np.empty((len(segs), 6))
         f = self.flow
         advance_many(x, tau, segs, f.l0, f.l3, f.k, f.nl, self.c.mu_z, self.max_step,
-                     self._mats, self._vecs, out)
+                     self._cache, self._mats, self._vecs, out)
         return out
 
 

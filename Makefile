@@ -2,6 +2,7 @@
 #   make setup      create .venv (ROS 2 Jazzy wheels, colcon, tools) and install gyro_sim editable
 #   make test       ruff, colcon build, colcon test (pytest); fails on any failure or no test
 #   make demo       run the demonstration
+#   make bench      run the benchmarks (a few minutes), print the table, write build/bench.md
 #   make clean      remove build/, install/, log/ and caches; make distclean also removes .venv
 
 SHELL := /bin/bash
@@ -40,7 +41,7 @@ COLCON_PATHS := --paths $(CURDIR)
 TEST_RESULT_BASE := build/$(PACKAGE)
 SUMMARY_RE := ^Summary: ([0-9]+) tests?, ([0-9]+) errors?, ([0-9]+) failures?, ([0-9]+) skipped
 
-.PHONY: setup test demo clean distclean
+.PHONY: setup test demo bench clean distclean
 
 setup: $(EDITABLE_STAMP)
 
@@ -92,6 +93,10 @@ test: setup
 demo: setup
 	mkdir -p build
 	$(VENV)/bin/gyro-sim simulate builtin:default --out build/demo.csv
+
+bench: setup
+	mkdir -p build
+	$(VENV)/bin/python bench/run.py --out build/bench.md
 
 clean:
 	rm -rf build install log .pytest_cache .ruff_cache $(PACKAGE).egg-info

@@ -1,13 +1,15 @@
 """
 Latency, drops and CPU of gyro_node at a fixed input rate (not run by ``make test``).
 
-Usage: ``.venv/bin/python bench/node_latency.py [--rates 1000 2000] [--seconds 5]``.
-Starts ``gyro_node`` (slow model, source tree) on loopback in a domain of its own, publishes
-``substrate/imu`` at each rate for the given time with wall-clock stamps, and subscribes to
-``gyro/imu`` only (so the node publishes one topic; see node.py). Prints per rate:
-end-to-end latency (input publish to output receive, from the stamp, p50/p99/max), the
-node's own callback latency (receive to publish, from its diagnostics, p50/p99/max), drops
-(inputs without an output) and the node's CPU % (from /proc over the run).
+Usage: ``.venv/bin/python bench/node_latency.py [--rates 1000 2000] [--seconds 5]``
+(``bench/run.py`` calls :func:`measure`). Starts ``gyro_node`` (slow model, source tree) on
+loopback in a domain of its own, a fresh one per rate, publishes ``substrate/imu`` at each
+rate for the given time with wall-clock stamps, and subscribes to ``gyro/imu`` only (so the
+node publishes one topic; see node.py). Prints per rate: end-to-end latency (input publish to
+output receive, from the stamp, p50/p99/max), the node's own callback latency (receive to
+publish, from its diagnostics, p50/p99/max), drops (inputs without an output), late outputs
+(received more than one input period after their input) and the node's CPU % (from /proc
+over the run).
 """
 
 import argparse
@@ -67,23 +69,43 @@ def run_rate(node, executor, pub, received, diagnostics, pid, rate, seconds):
     diag = diagnostics[-1] if diagnostics else {}
     return {
         'rate': rate, 'sent': count, 'outputs': len(received),
+        'late': int(np.sum(latency > 1e6 / rate)),
         'e2e': [np.percentile(latency, q) for q in (50, 99)] + [latency.max()],
         'node': [diag.get(f'callback latency {q} (us)', '?') for q in ('p50', 'p99', 'max')],
         'cpu': 100.0 * (cpu1 - cpu0) / (wall1 - wall0),
     }
 
 
-def main() -> int:
-    """Run the benchmark; return the exit status."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
-    parser.add_argument('--rates', type=float, nargs='+', default=[1000.0, 2000.0])
-    parser.add_argument('--seconds', type=float, default=5.0)
-    options = parser.parse_args()
-    env = loopback_test_env(log_dir=str(REPO_ROOT / 'build' / 'ros_log'))
-    os.environ.update(env)
+def _start_node(env):
+    """Start gyro_node; return the process once it says it is ready."""
     process = subprocess.Popen([sys.executable, '-m', 'gyro_sim.ros.node'], env=env,
                                cwd=REPO_ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                text=True)
+    for line in process.stdout:
+        if 'gyro_node ready' in line:
+            return process
+    raise RuntimeError(f'gyro_node did not start (exit status {process.wait()})')
+
+
+def _stop_node(process):
+    if process.poll() is None:
+        process.send_signal(signal.SIGINT)
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def measure(rates: list[float], seconds: float) -> list[dict]:
+    """
+    Run the benchmark at each input rate (Hz), a fresh node each; return the figures per rate.
+
+    Each dict: ``rate``, ``sent``, ``outputs``, ``late``, ``e2e`` and ``node`` (p50, p99,
+    max in us), ``cpu`` (% of one core).
+    """
+    env = loopback_test_env(log_dir=str(REPO_ROOT / 'build' / 'ros_log'))
+    os.environ.update(env)
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node('node_latency_bench', context=context)
@@ -99,53 +121,46 @@ def main() -> int:
         for status in msg.status:
             diagnostics.append({kv.key: kv.value for kv in status.values})
 
+    pub = node.create_publisher(Imu, 'substrate/imu', qos_profile_sensor_data)
+    sub = node.create_subscription(
+        Imu, 'gyro/imu', on_output, QoSProfile(depth=1000,
+                                               reliability=ReliabilityPolicy.RELIABLE))
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+    results = []
+    process = None
     try:
-        for line in process.stdout:
-            if 'gyro_node ready' in line:
-                break
-        else:
-            print('gyro_node did not start', file=sys.stderr)
-            return 1
-        pub = node.create_publisher(Imu, 'substrate/imu', qos_profile_sensor_data)
-        sub = node.create_subscription(
-            Imu, 'gyro/imu', on_output, QoSProfile(depth=1000,
-                                                   reliability=ReliabilityPolicy.RELIABLE))
-        node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
-        while pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0:
-            executor.spin_once(timeout_sec=0.05)
-        executor.spin_once(timeout_sec=0.5)
-        print(f'{"rate Hz":>8} {"sent":>6} {"out":>6} {"drop %":>7} '
-              f'{"e2e p50/p99/max us":>22} {"node p50/p99/max us":>22} {"node CPU %":>10}')
-        for rate in options.rates:
-            r = run_rate(node, executor, pub, received, diagnostics, process.pid, rate,
-                         options.seconds)
-            drop = 100.0 * (r['sent'] - r['outputs']) / r['sent']
-            e2e = '/'.join(f'{x:.0f}' for x in r['e2e'])
-            print(f'{rate:8.0f} {r["sent"]:6d} {r["outputs"]:6d} {drop:7.2f} {e2e:>22} '
-                  f'{"/".join(r["node"]):>22} {r["cpu"]:10.1f}', flush=True)
-            # the node's latency window spans runs: restart it for the next rate
-            process.send_signal(signal.SIGINT)
-            process.wait(timeout=10)
-            process = subprocess.Popen([sys.executable, '-m', 'gyro_sim.ros.node'], env=env,
-                                       cwd=REPO_ROOT, stdout=subprocess.PIPE,
-                                       stderr=subprocess.STDOUT, text=True)
-            for line in process.stdout:
-                if 'gyro_node ready' in line:
-                    break
+        for rate in rates:
+            # a fresh node per rate: its latency window would span runs
+            process = _start_node(env)
             while pub.get_subscription_count() == 0 or sub.get_publisher_count() == 0:
                 executor.spin_once(timeout_sec=0.05)
             executor.spin_once(timeout_sec=0.5)
-        return 0
+            results.append(run_rate(node, executor, pub, received, diagnostics, process.pid,
+                                    rate, seconds))
+            _stop_node(process)
+        return results
     finally:
-        if process.poll() is None:
-            process.send_signal(signal.SIGINT)
-            try:
-                process.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                process.kill()
+        if process is not None:
+            _stop_node(process)
         executor.shutdown()
         node.destroy_node()
         rclpy.shutdown(context=context)
+
+
+def main() -> int:
+    """Run the benchmark and print its table; return the exit status."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--rates', type=float, nargs='+', default=[1000.0, 2000.0])
+    parser.add_argument('--seconds', type=float, default=5.0)
+    options = parser.parse_args()
+    print(f'{"rate Hz":>8} {"sent":>6} {"out":>6} {"drop %":>7} {"late":>6} '
+          f'{"e2e p50/p99/max us":>22} {"node p50/p99/max us":>22} {"node CPU %":>10}')
+    for r in measure(options.rates, options.seconds):
+        drop = 100.0 * (r['sent'] - r['outputs']) / r['sent']
+        e2e = '/'.join(f'{x:.0f}' for x in r['e2e'])
+        print(f'{r["rate"]:8.0f} {r["sent"]:6d} {r["outputs"]:6d} {drop:7.2f} {r["late"]:6d} '
+              f'{e2e:>22} {"/".join(r["node"]):>22} {r["cpu"]:10.1f}', flush=True)
+    return 0
 
 
 if __name__ == '__main__':

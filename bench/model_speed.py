@@ -1,0 +1,255 @@
+"""
+Model rows: slow against full, cost growth, real-time factors of the stepping APIs.
+
+Times are the shortest of a few repetitions (a shared machine only ever slows a run down);
+every compiled function is called once before it is timed, so no row includes compilation.
+"""
+
+import json
+import math
+import os
+from pathlib import Path
+import subprocess
+import sys
+
+import numpy as np
+from table import best_time, Row, target_row
+
+from gyro_sim.model import ensemble, integrate, simulate, slow
+from gyro_sim.model.emulator import Emulator
+from gyro_sim.model.inputs import Inputs
+from gyro_sim.model.params import Config, config_from_dict, load_config
+from gyro_sim.scenario.scenario import load_scenario
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+SECTION_VI = REPO_ROOT / 'test' / 'scenarios' / 'constant_rate.yaml'
+INPUT_RATE = 1000.0  # Hz, the node's input in the real-time rows
+RATE = (1.0, 0.0, 0.0)  # rad/s about E1
+
+
+def scaled(config: Config, drive_hz: float) -> Config:
+    """Return the device with every stiffness scaled so the tuned drive is at ``drive_hz``."""
+    data = config.to_dict()
+    factor = (2 * math.pi * drive_hz / config.w_t) ** 2
+    for key in ('torsion_stiffness', 'torsion_cubic', 'spring_stiffness'):
+        data['device'][key] *= factor
+    data['drive']['frequency_hz'] = None
+    return config_from_dict(data, source=f'{config.source} scaled to {drive_hz:g} Hz')
+
+
+def _envelope_error(slow_run, full_run) -> float:
+    """Largest |Z_slow - Z_full| over both axes, relative to the largest |Z_full|."""
+    ok = ~np.isnan(full_run.z1)
+    z_s = np.concatenate([slow_run.z1[ok], slow_run.z2[ok]])
+    z_f = np.concatenate([full_run.z1[ok], full_run.z2[ok]])
+    return float(np.abs(z_s - z_f).max() / np.abs(z_f).max())
+
+
+def _slow_vs_full(name, config, inputs, duration, sample_rate, repeat):
+    runs, times = {}, {}
+    for model in ('slow', 'cubic', 'full'):
+        def once(model=model):
+            runs[model] = simulate.run(config, inputs, duration, sample_rate, model)
+        once()  # compiles, builds the slow flow
+        times[model] = best_time(once, repeat)
+    error = _envelope_error(runs['slow'], runs['full'])
+    batch, same = _slow_batch(config, inputs, duration, sample_rate, runs['slow'], repeat)
+    section = 'slow vs full'
+    return [
+        Row(section, f'{name}: full model, wall', f'{times["full"]:.3g} s'),
+        Row(section, f'{name}: cubic model, wall', f'{times["cubic"]:.3g} s', '',
+            f'{times["full"] / times["cubic"]:.2f}x faster than full'),
+        Row(section, f'{name}: slow model, wall', f'{times["slow"]:.3g} s', '',
+            f'{times["full"] / times["slow"]:.0f}x faster than full'),
+        Row(section, f'{name}: slow model, SlowStepper.run over the same steps',
+            f'{batch:.3g} s', '', f'{times["full"] / batch:.0f}x faster than full; '
+            f'amplitudes {same}'),
+        Row(section, f'{name}: slow envelope error vs full', f'{error:.2e} of max |Z|'),
+    ]
+
+
+def _slow_batch(config, inputs, duration, sample_rate, reference, repeat):
+    """Time the slow run's steps in one SlowStepper.run call (inputs without breakpoints)."""
+    sc = config.scaling
+    t = reference.t
+    if len(inputs.breakpoints(0.0, t[-1])) != 2:
+        raise ValueError('the batch row needs inputs without breakpoints')
+    seg = inputs.segment(0.0, sc)
+    segs = np.tile(seg, (len(t) - 1, 1))
+    stepper = slow.SlowStepper(config)
+    x0 = stepper.initial(np.zeros(6), seg[1:4])
+    tau = sc.tau(t)
+    states = stepper.run(x0.copy(), tau, segs)
+    same = 'bit-identical' if np.array_equal(states[:, 2] + 1j * states[:, 3],
+                                             reference.z1[1:]) else 'DIFFER'
+    return best_time(lambda: stepper.run(x0.copy(), tau, segs), max(repeat, 3)), same
+
+
+def slow_vs_full() -> list[Row]:
+    """Wall time of 1 s at the default device and of the paper's section VI run, per model."""
+    default = load_config('default')
+    rows = _slow_vs_full('default device, 1 s at 1 rad/s', default, Inputs.still(RATE), 1.0,
+                         2000.0, 1)
+    scenario = load_scenario(SECTION_VI)
+    kanso = scenario.apply_drive(load_config('kanso2004'))
+    rows += _slow_vs_full(f'section VI ({SECTION_VI.name}, {scenario.duration:g} s)', kanso,
+                          scenario.inputs, scenario.duration, scenario.sample_rate, 3)
+    return rows
+
+
+def _per_second(config, model, horizon, repeat=1):
+    inputs = Inputs.still(RATE)
+    simulate.run(config, inputs, min(horizon, 0.01), INPUT_RATE, model)  # warm up
+    return best_time(lambda: simulate.run(config, inputs, horizon, INPUT_RATE, model),
+                     repeat) / horizon
+
+
+def cost_growth() -> list[Row]:
+    """Cost per simulated second against the horizon and against the drive frequency."""
+    default = load_config('default')
+    rows = []
+    section = 'cost growth'
+    for model, horizons in (('full', (0.05, 0.1, 0.2)), ('slow', (0.5, 1.0, 2.0))):
+        costs = [_per_second(default, model, h) for h in horizons]
+        text = ', '.join(f'{h:g} s: {c:.3g}' for h, c in zip(horizons, costs))
+        rows.append(Row(section, f'{model}: wall s per simulated s vs horizon', text,
+                        'linear (ratio 1)', f'{costs[-1] / costs[0]:.2f}',
+                        'met' if 0.8 < costs[-1] / costs[0] < 1.25 else 'NOT met'))
+    drives = (5e3, 10e3, 20e3, 40e3)
+    for model, horizon, expect in (('full', 0.05, 'grows ~ drive (ratio ~8)'),
+                                   ('slow', 1.0, 'flat (ratio 1)')):
+        costs = [_per_second(scaled(default, f), model, horizon) for f in drives]
+        text = ', '.join(f'{f / 1e3:g} kHz: {c:.3g}' for f, c in zip(drives, costs))
+        ratio = costs[-1] / costs[0]
+        ok = 5 < ratio < 12 if model == 'full' else 0.8 < ratio < 1.25
+        rows.append(Row(section, f'{model}: wall s per simulated s vs drive, {horizon:g} s',
+                        text, expect, f'{ratio:.2f} (40 vs 5 kHz)', 'met' if ok else 'NOT met'))
+    return rows
+
+
+def _input_samples(duration):
+    """Return the real-time rows' input: 1 kHz samples of a constant rate, lying flat."""
+    t = np.arange(int(duration * INPUT_RATE) + 1) / INPUT_RATE
+    w = np.tile(RATE, (len(t), 1))
+    f = np.tile((0.0, 0.0, 9.80665), (len(t), 1))
+    return t, w, f
+
+
+def _emulator_rtf(config, model, duration):
+    t, w, f = _input_samples(duration)
+
+    def once():
+        emu = Emulator(config, model)
+        for sample in zip(t, w, f):
+            emu.update(*sample)
+
+    Emulator(config, model).update(0.0, w[0], f[0])  # calibration cached, kernels compiled
+    return duration / best_time(once, 2)
+
+
+def _stepper_rtf(config, model, duration):
+    t, w, f = _input_samples(duration)
+    segs = ensemble.linear_segments(config.scaling, t, w, f)
+    tau = config.scaling.w_t * t
+    if model == 'slow':
+        stepper = slow.SlowStepper(config)
+        x0 = stepper.initial(np.zeros(6), segs[0, 1:4])
+    else:
+        stepper = integrate.Stepper(model, config.coeffs)
+        x0 = np.zeros(6)
+
+    def once():
+        x = x0.copy()
+        for i, seg in enumerate(segs):
+            stepper.step(x, seg, tau[i], tau[i + 1])
+
+    stepper.step(x0.copy(), segs[0], tau[0], tau[1])
+    return duration / best_time(once, 2), (stepper, x0, tau, segs)
+
+
+def real_time() -> list[Row]:
+    """Real-time factors at 1 kHz input: per-call stepper, batch stepper, Emulator.update."""
+    default = load_config('default')
+    section = 'real time, 1 kHz input'
+    rows = []
+    rtf, (stepper, x0, tau, segs) = _stepper_rtf(default, 'slow', 5.0)
+    rows.append(target_row(section, 'slow: SlowStepper.step, one call per input', rtf, 'x',
+                           1000))
+    stepper.run(x0.copy(), tau, segs)
+    batch = 5.0 / best_time(lambda: stepper.run(x0.copy(), tau, segs), 3)
+    rows.append(target_row(section, 'slow: SlowStepper.run, all inputs in one call', batch,
+                           'x', 1000))
+    rows.append(_jittered_row(stepper, x0, tau, segs, batch))
+    rows.append(target_row(section, 'slow: Emulator.update (what the node calls)',
+                           _emulator_rtf(default, 'slow', 2.0), 'x', 1000))
+    ten = scaled(default, 10e3)
+    for model in ('cubic', 'full'):
+        for config, drive in ((default, f'{default.w_d / 2e3 / math.pi:.1f} kHz'),
+                              (ten, '10 kHz')):
+            rtf, _ = _stepper_rtf(config, model, 0.1)
+            target = 1.0 if config is ten else None
+            quantity = f'{model}: Stepper.step, drive {drive}'
+            rows.append(target_row(section, quantity, rtf, 'x', target) if target else
+                        Row(section, quantity, f'{rtf:.3g} x'))
+            rtf = _emulator_rtf(config, model, 0.05)
+            quantity = f'{model}: Emulator.update, drive {drive}'
+            rows.append(target_row(section, quantity, rtf, 'x', target) if target else
+                        Row(section, quantity, f'{rtf:.3g} x'))
+    rows.append(_reference_row(default))
+    return rows
+
+
+def _jittered_row(stepper, x0, tau, segs, regular):
+    """Return the row of SlowStepper.run on jittered stamps: every exp(L0 h) computed."""
+    rng = np.random.default_rng(0)
+    jittered = tau + np.concatenate([[0.0], rng.uniform(-1e-3, 1e-3, len(tau) - 1)])
+    stepper.run(x0.copy(), jittered, segs)
+    rtf = 5.0 / best_time(lambda: stepper.run(x0.copy(), jittered, segs), 3)
+    return Row('real time, 1 kHz input', 'slow: SlowStepper.run, jittered stamps (no h repeats)',
+               f'{rtf:.3g} x', '', f'exp(L0 h) is {1 - rtf / regular:.0%} of its time')
+
+
+_REFERENCE_CHILD = """
+import json, sys, time
+import numpy as np
+from gyro_sim.model import integrate
+from gyro_sim.model.params import load_config
+c = load_config('default').coeffs
+seg = np.array([0.0, 1e-5, 0.0, 0.0, 0.0, 0.0, 0.0, -3.9e-6, 0.0])
+x = np.array([1e-3, 0.0, -5e-4, 2e-4, 1e-4, 0.0])
+stepper = integrate.Stepper('full', c)
+tau = float(sys.argv[1])
+start = time.perf_counter()
+stepper.step(x, seg, 0.0, tau)
+print(json.dumps({'wall': time.perf_counter() - start, 'x': x.tolist()}))
+"""
+
+
+def _reference_row(config):
+    """Return the row of the pure-Python reference (NUMBA_DISABLE_JIT=1) vs the compiled path."""
+    duration = 2e-3
+    tau = config.w_t * duration
+    results = {}
+    for jit_off in ('1', '0'):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=jit_off)
+        out = subprocess.run([sys.executable, '-c', _REFERENCE_CHILD, repr(tau)], env=env,
+                             capture_output=True, text=True, check=True, cwd=REPO_ROOT)
+        results[jit_off] = json.loads(out.stdout)
+    compiled = min(best_time(lambda: _one_full_step(config, tau), 3), results['0']['wall'])
+    x_ref, x_jit = np.array(results['1']['x']), np.array(results['0']['x'])
+    deviation = float(np.abs(x_ref - x_jit).max() / np.abs(x_ref).max())
+    return Row('real time, 1 kHz input',
+               f'full: pure-Python reference path (NUMBA_DISABLE_JIT=1), {duration * 1e3:g} ms',
+               f'{duration / results["1"]["wall"]:.2g} x', 'agrees with compiled',
+               f'compiled {results["1"]["wall"] / compiled:.0f}x faster; '
+               f'deviation {deviation:.1e}', 'met' if deviation < 1e-12 else 'NOT met')
+
+
+def _one_full_step(config, tau):
+    seg = np.array([0.0, 1e-5, 0.0, 0.0, 0.0, 0.0, 0.0, -3.9e-6, 0.0])
+    integrate.Stepper('full', config.coeffs).step(np.zeros(6), seg, 0.0, tau)
+
+
+def rows() -> list[Row]:
+    """Return every model row."""
+    return slow_vs_full() + cost_growth() + real_time()

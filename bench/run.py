@@ -1,0 +1,111 @@
+"""
+Run every benchmark in one process and print one table (``make bench``; not run by tests).
+
+Usage: ``.venv/bin/python bench/run.py [--only model ensemble replay node] [--out FILE]``.
+Sections: ``model`` (slow vs full, cost growth, real-time factors), ``ensemble`` (Monte
+Carlo batch), ``replay`` (offline replay and MCAP writing), ``node`` (``gyro_node`` as a
+process over DDS on loopback at 1, 2, 4 and 8 kHz). The table, with the machine it ran on,
+goes to stdout and to ``--out`` (default ``build/bench.md``), which ``docs/performance.md``
+quotes verbatim. Figures are wall-clock: run it on an otherwise idle machine.
+"""
+
+import argparse
+import datetime
+import os
+from pathlib import Path
+import platform
+import sys
+import time
+
+import numba
+import numpy as np
+import scipy
+from table import markdown, Row
+
+BENCH = Path(__file__).resolve().parent
+REPO_ROOT = BENCH.parent
+sys.path.insert(0, str(REPO_ROOT))
+
+SECTIONS = ('model', 'ensemble', 'replay', 'node')
+NODE_RATES = (1000.0, 2000.0, 4000.0, 8000.0)
+NODE_SECONDS = 5.0
+
+
+def machine() -> str:
+    """Return a line naming the machine, the software and the load when the run started."""
+    cpu = next((line.split(':', 1)[1].strip() for line in
+                Path('/proc/cpuinfo').read_text().splitlines()
+                if line.startswith('model name')), platform.processor())
+    system = platform.freedesktop_os_release().get('PRETTY_NAME', platform.system())
+    load = ', '.join(f'{x:.2f}' for x in os.getloadavg())
+    return (f'{cpu}, {os.cpu_count()} cores, {system}; Python {platform.python_version()}, '
+            f'numpy {np.__version__}, scipy {scipy.__version__}, numba {numba.__version__}; '
+            f'load average at start {load}')
+
+
+def node_rows() -> list[Row]:
+    """Return the node rows: latency, losses and CPU per input rate (slow model)."""
+    import node_latency  # rclpy: imported only when the node section runs
+
+    section = 'node over DDS (slow model)'
+    out = []
+    for r in node_latency.measure(list(NODE_RATES), NODE_SECONDS):
+        kilo = f'{r["rate"] / 1e3:g} kHz'
+        p50, p99, peak = r['node']
+        drops = r['sent'] - r['outputs']
+        measured = f'{p50}/{p99}/{peak} us'
+        if r['rate'] == 4000.0:
+            p99_ok = p99 != '?' and float(p99) < 1000.0
+            out.append(Row(section, f'{kilo}: receive-to-publish p50/p99/max', measured,
+                           'p99 < 1000 us', f'{1000.0 / float(p99):.2f}' if p99 != '?' else '',
+                           'met' if p99_ok else 'NOT met'))
+        else:
+            out.append(Row(section, f'{kilo}: receive-to-publish p50/p99/max', measured))
+        e2e = '/'.join(f'{x:.0f}' for x in r['e2e'])
+        out.append(Row(section, f'{kilo}: publish-to-receive (end to end) p50/p99/max',
+                       f'{e2e} us'))
+        loss = (f'{drops} dropped of {r["sent"]} ({100 * drops / r["sent"]:.2f} %), '
+                f'{r["late"]} late, node CPU {r["cpu"]:.0f} %')
+        out.append(Row(section, f'{kilo}: drops, late (> 1 input period), CPU', loss,
+                       'no drops' if r['rate'] == 4000.0 else '', '',
+                       ('met' if drops == 0 else 'NOT met') if r['rate'] == 4000.0 else ''))
+    return out
+
+
+def main() -> int:
+    """Run the chosen sections; print and write the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--only', nargs='+', choices=SECTIONS, default=list(SECTIONS))
+    parser.add_argument('--out', type=Path, default=REPO_ROOT / 'build' / 'bench.md')
+    options = parser.parse_args()
+    import ensemble_speed
+    import model_speed
+    import replay_speed
+
+    runners = {
+        'model': model_speed.rows,
+        'ensemble': ensemble_speed.rows,
+        'replay': lambda: replay_speed.rows(REPO_ROOT / 'build' / 'bench'),
+        'node': node_rows,
+    }
+    header = machine()
+    started = datetime.datetime.now(datetime.UTC)
+    rows = []
+    for name in SECTIONS:
+        if name in options.only:
+            start = time.perf_counter()
+            print(f'bench: {name} ...', file=sys.stderr, flush=True)
+            rows += runners[name]()
+            print(f'bench: {name} took {time.perf_counter() - start:.0f} s', file=sys.stderr,
+                  flush=True)
+    minutes = (datetime.datetime.now(datetime.UTC) - started).total_seconds() / 60
+    text = (f'Measured {started:%Y-%m-%d %H:%M} UTC on: {header}. '
+            f'The run took {minutes:.1f} min.\n\n{markdown(rows)}\n')
+    print(text)
+    options.out.parent.mkdir(parents=True, exist_ok=True)
+    options.out.write_text(text)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -13,8 +13,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{package_name}']),
         (f'share/{package_name}', ['package.xml']),
-        # An empty or missing config/ installs nothing and is no error.
+        # An empty or missing config/ or bags/ installs nothing and is no error.
         (f'share/{package_name}/config', glob('config/*.yaml')),
+        (f'share/{package_name}/bags', glob('bags/*.mcap')),  # golden bags, the demo's input
     ],
     install_requires=['numpy', 'scipy', 'pyyaml', 'mcap', 'mcap-ros2-support'],
     # Test dependencies go in extras_require, never in the old tests-require keyword: the

@@ -30,6 +30,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     'calibrate': ('gyro_sim.calibrate_cmd',
                   'print the gains and scale-factor nonlinearity of a config'),
     'replay': ('gyro_sim.replay_cmd', 'replay an MCAP recording offline, check it or convert it'),
+    'demo': ('gyro_sim.demo_cmd', 'replay a bag into a live gyro_node; table and plot'),
     'figures': ('gyro_sim.figures_cmd', "plot the paper's section VI runs into docs/figures"),
     'stability': ('gyro_sim.stability_cmd', 'map the parametric stability of the tilts (PNG)'),
 }

@@ -22,7 +22,6 @@ type, no schema or another encoding is an error. A truncated bag replays what it
 
 import argparse
 from collections import deque
-import json
 from pathlib import Path
 import sys
 import time
@@ -31,12 +30,10 @@ from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 import numpy as np
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu
-import yaml
 
 from gyro_sim.bag import offline, play, topics
 from gyro_sim.bag.reader import BagError, BagMessage, BagReader
-from gyro_sim.errors import ConfigError, GyroSimError
-from gyro_sim.model.params import config_from_dict
+from gyro_sim.errors import GyroSimError
 from gyro_sim.progress import Progress
 from gyro_sim.scenario.simulate_cmd import reading_table, write_csv
 
@@ -103,33 +100,13 @@ class _Comparison:
         return counts_ok and not self.stamp_mismatches and self.max_deviation <= tolerance
 
 
-def _setup(reader: BagReader):
-    meta = reader.metadata
-    for name in (topics.CONFIG_RECORD, topics.PARAMETERS_RECORD):
-        if name not in meta:
-            raise BagError(f'{reader.path}: no {name} metadata record before the first message'
-                           ' (not a gyro_sim recording, or its start is damaged)')
-    try:
-        record = meta[topics.CONFIG_RECORD]
-        config = config_from_dict(yaml.safe_load(record['config']),
-                                  source=f'{reader.path} ({record.get("source", "recorded")})')
-        initial = np.array(json.loads(record['initial']), dtype=float)
-        params = {k: json.loads(v) for k, v in meta[topics.PARAMETERS_RECORD].items()}
-    except (KeyError, ValueError, TypeError, yaml.YAMLError, ConfigError) as error:
-        raise BagError(f'{reader.path}: unusable gyro_sim metadata ({error})') from None
-    missing = sorted(set(offline.default_parameters()) - set(params))
-    if missing or initial.shape != (6,):
-        raise BagError(f'{reader.path}: gyro_sim metadata lacks '
-                       + (f'parameters {", ".join(missing)}' if missing else 'the initial state'))
-    return config, params, initial
-
-
 #: Message class of each input type.
 INPUT_TYPES = {topics.IMU_TYPE: Imu, 'geometry_msgs/msg/Twist': Twist,
                'geometry_msgs/msg/TwistStamped': TwistStamped}
 
 
-def _check_message(reader: BagReader, message: BagMessage) -> None:
+def check_message(reader: BagReader, message: BagMessage) -> None:
+    """Raise BagError for a message replay cannot use: no schema, another type or encoding."""
     expected = topics.REPLAYED_TOPICS[message.topic]
     if message.type_name is None:
         raise BagError(f'{reader.path}: topic {message.topic} has no schema (expected '
@@ -179,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
     if args.ros:
         if args.check or args.out is not None:
             raise GyroSimError('--ros republishes the inputs; --check and --out are offline')
-        return play.play(args.bag, args.rate, args.loop, args.clock, _check_message)
+        return play.play(args.bag, args.rate, args.loop, args.clock, check_message)
     if args.rate != 1.0 or args.loop or args.clock:
         raise GyroSimError('--rate, --loop and --clock need --ros')
     out = args.out
@@ -208,9 +185,9 @@ def run(args: argparse.Namespace) -> int:
                               f'({message.type_name}): not an input or output of gyro_node',
                               file=sys.stderr)
                     continue
-                _check_message(reader, message)
+                check_message(reader, message)
                 if node is None:
-                    config, params, initial = _setup(reader)
+                    config, params, initial = offline.recorded_setup(reader)
                     node = offline.OfflineNode(config, params, initial)
                     if out is not None and out.suffix == '.mcap':
                         writer = offline.open_recording(

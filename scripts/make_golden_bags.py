@@ -5,7 +5,8 @@ Regenerate the golden recordings in ``bags/`` with ``gyro-sim simulate --out NAM
 Each bag is a scenario of this script run through what ``gyro_node`` does (slow model,
 default configuration, default parameters); ``test/test_bag_golden.py`` replays each one and
 checks it reproduces its recorded outputs. Run from the repository root:
-``.venv/bin/python scripts/make_golden_bags.py``.
+``.venv/bin/python scripts/make_golden_bags.py [NAME ...]`` (all bags when no name is given;
+two recordings of the same run differ in CDR padding bytes, so regenerate only what changed).
 """
 
 import math
@@ -16,6 +17,7 @@ import tempfile
 import yaml
 
 from gyro_sim import cli
+from gyro_sim.demo_cmd import demo_scenario
 
 BAGS = Path(__file__).resolve().parent.parent / 'bags'
 SCENARIOS = Path(__file__).resolve().parent.parent / 'test' / 'scenarios'
@@ -56,14 +58,22 @@ SCENARIOS_BY_BAG = {
     'sinusoidal_rate_normal_rate': _sinusoid(),
     'vibration': _vibration(),
     'no_rotation_initial_tilt': SCENARIOS / 'no_rotation_initial_tilts.yaml',
+    'demo_turntable': demo_scenario(),
 }
 
 
-def main() -> int:
-    """Write every golden bag; return the first non-zero status of ``gyro-sim simulate``."""
+def main(names: list[str]) -> int:
+    """Write the golden bags named (all if none); return the first failing status."""
+    unknown = sorted(set(names) - set(SCENARIOS_BY_BAG))
+    if unknown:
+        print(f'unknown bag(s) {", ".join(unknown)}; known: {", ".join(SCENARIOS_BY_BAG)}',
+              file=sys.stderr)
+        return 2
     BAGS.mkdir(exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         for name, scenario in SCENARIOS_BY_BAG.items():
+            if names and name not in names:
+                continue
             if isinstance(scenario, dict):
                 path = Path(tmp) / f'{name}.yaml'
                 path.write_text(yaml.safe_dump(scenario, sort_keys=False))
@@ -77,4 +87,4 @@ def main() -> int:
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(main(sys.argv[1:]))

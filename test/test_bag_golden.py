@@ -21,10 +21,10 @@ GOLDEN = sorted((Path(__file__).resolve().parent.parent / 'bags').glob('*.mcap')
 KINDS = {topics.IMU_TYPE: Imu, topics.VECTOR3_STAMPED_TYPE: Vector3Stamped}
 
 
-def test_the_five_golden_bags_exist_and_are_small():
+def test_the_six_golden_bags_exist_and_are_small():
     assert {p.stem for p in GOLDEN} == {
         'turntable_steps_e1', 'turntable_steps_e2', 'sinusoidal_rate_normal_rate', 'vibration',
-        'no_rotation_initial_tilt'}
+        'no_rotation_initial_tilt', 'demo_turntable'}
     for path in GOLDEN:
         assert path.stat().st_size < 2_000_000, path
 

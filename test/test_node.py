@@ -36,7 +36,7 @@ from rosbags.typesys import get_typestore, Stores
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
 
-from gyro_sim import cli, replay_cmd
+from gyro_sim import cli
 from gyro_sim.bag import offline as offline_node
 from gyro_sim.bag import topics
 from gyro_sim.bag.reader import BagReader
@@ -513,7 +513,7 @@ def test_replay_ros_into_the_node_reproduces_the_offline_replay_of_the_delivered
     for message in walk.messages():
         kind = Imu if message.type_name == topics.IMU_TYPE else Vector3Stamped
         recorded[message.topic][message.publish_time] = deserialize_message(message.data, kind)
-    config, params, initial = replay_cmd._setup(walk)
+    config, params, initial = offline_node.recorded_setup(walk)
     assert params == offline_node.default_parameters() and not initial.any()  # the node's
     bag_stamps = list(recorded[topics.INPUT_IMU])
     ticks: list[int] = []

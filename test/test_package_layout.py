@@ -70,6 +70,7 @@ def test_install_tree_has_what_ros2_run_expects(install_base):
     marker = install_base / PACKAGE / 'share' / 'ament_index' / 'resource_index' / 'packages'
     assert (marker / PACKAGE).is_file()
     assert (install_base / PACKAGE / 'share' / PACKAGE / 'package.xml').is_file()
+    assert (install_base / PACKAGE / 'share' / PACKAGE / 'bags' / 'demo_turntable.mcap').is_file()
 
 
 def test_installed_gyro_sim_runs_from_the_install_tree(install_base, installed_env):

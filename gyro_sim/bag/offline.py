@@ -22,9 +22,11 @@ import yaml
 
 from gyro_sim import __version__
 from gyro_sim.bag import topics
+from gyro_sim.bag.reader import BagError, BagReader
 from gyro_sim.bag.writer import BagWriter
+from gyro_sim.errors import ConfigError
 from gyro_sim.model.emulator import Emulator, Reading
-from gyro_sim.model.params import Config
+from gyro_sim.model.params import Config, config_from_dict
 from gyro_sim.ros import conversions, parameters
 
 INPUT_FRAME = 'base_link'  # frame_id of the substrate inputs offline recordings write
@@ -165,6 +167,34 @@ def write_outputs(writer: BagWriter, outputs: tuple, log_time: int) -> None:
     stamp = conversions.stamp_to_ns(outputs[0].header.stamp)
     for topic, msg in zip(topics.OUTPUT_TOPICS, outputs):
         writer.write(topic, msg, log_time, stamp)
+
+
+def recorded_setup(reader: BagReader) -> tuple[Config, dict[str, Any], np.ndarray]:
+    """
+    Return the configuration, node parameters and SI initial state a recording holds.
+
+    Call it once the reader has passed the metadata records (after the first message).
+
+    :raises BagError: when a record is missing or unusable
+    """
+    meta = reader.metadata
+    for name in (topics.CONFIG_RECORD, topics.PARAMETERS_RECORD):
+        if name not in meta:
+            raise BagError(f'{reader.path}: no {name} metadata record before the first message'
+                           ' (not a gyro_sim recording, or its start is damaged)')
+    try:
+        record = meta[topics.CONFIG_RECORD]
+        config = config_from_dict(yaml.safe_load(record['config']),
+                                  source=f'{reader.path} ({record.get("source", "recorded")})')
+        initial = np.array(json.loads(record['initial']), dtype=float)
+        params = {k: json.loads(v) for k, v in meta[topics.PARAMETERS_RECORD].items()}
+    except (KeyError, ValueError, TypeError, yaml.YAMLError, ConfigError) as error:
+        raise BagError(f'{reader.path}: unusable gyro_sim metadata ({error})') from None
+    missing = sorted(set(default_parameters()) - set(params))
+    if missing or initial.shape != (6,):
+        raise BagError(f'{reader.path}: gyro_sim metadata lacks '
+                       + (f'parameters {", ".join(missing)}' if missing else 'the initial state'))
+    return config, params, initial
 
 
 def input_message(t_ns: int, w: np.ndarray, f: np.ndarray, frame_id: str = INPUT_FRAME) -> Imu:

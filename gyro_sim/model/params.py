@@ -311,23 +311,37 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
     return config
 
 
-def config_dir_candidates(environ: Mapping[str, str] | None = None) -> list[Path]:
+def data_dir_candidates(name: str, environ: Mapping[str, str] | None = None) -> list[Path]:
     """
-    List the places where the ``config/`` directory of gyro_sim may be, in search order.
+    List the places where the data folder ``name`` of gyro_sim may be, in search order.
 
     First the source checkout (the package is imported from it when installed editable), then
-    ``share/gyro_sim/config`` under each ``AMENT_PREFIX_PATH`` entry (a colcon install) and
+    ``share/gyro_sim/<name>`` under each ``AMENT_PREFIX_PATH`` entry (a colcon install) and
     under ``sys.prefix`` (a pip install); each place once. No ROS module is imported.
 
+    :param name: the folder: ``config`` or ``bags``
     :param environ: the environment holding ``AMENT_PREFIX_PATH`` (default ``os.environ``)
     :returns: the candidate directories, existing or not
     """
     environ = os.environ if environ is None else environ
     prefixes = [p for p in environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep) if p]
     prefixes.append(sys.prefix)
-    candidates = [Path(__file__).resolve().parents[2] / 'config']
-    candidates.extend(Path(p) / 'share' / PACKAGE_NAME / 'config' for p in prefixes)
+    candidates = [Path(__file__).resolve().parents[2] / name]
+    candidates.extend(Path(p) / 'share' / PACKAGE_NAME / name for p in prefixes)
     return list(dict.fromkeys(candidates))
+
+
+def config_dir_candidates(environ: Mapping[str, str] | None = None) -> list[Path]:
+    """List the places where the ``config/`` directory may be (:func:`data_dir_candidates`)."""
+    return data_dir_candidates('config', environ)
+
+
+def find_data_dir(name: str, environ: Mapping[str, str] | None = None) -> Path | None:
+    """Return the first existing data folder ``name`` (:func:`data_dir_candidates`), or None."""
+    for candidate in data_dir_candidates(name, environ):
+        if candidate.is_dir():
+            return candidate
+    return None
 
 
 def find_config_dir(environ: Mapping[str, str] | None = None) -> Path | None:
@@ -335,12 +349,9 @@ def find_config_dir(environ: Mapping[str, str] | None = None) -> Path | None:
     Return the first existing ``config/`` directory of gyro_sim, or None.
 
     :param environ: the environment holding ``AMENT_PREFIX_PATH`` (default ``os.environ``)
-    :returns: see :func:`config_dir_candidates` for the search order
+    :returns: see :func:`data_dir_candidates` for the search order
     """
-    for candidate in config_dir_candidates(environ):
-        if candidate.is_dir():
-            return candidate
-    return None
+    return find_data_dir('config', environ)
 
 
 def config_dir(environ: Mapping[str, str] | None = None) -> Path:

@@ -35,6 +35,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import get_typestore, Stores
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu
+import yaml
 
 from gyro_sim import cli
 from gyro_sim.bag import offline as offline_node
@@ -428,6 +429,7 @@ def test_over_range_is_a_fault_outputs_saturate_and_diagnostics_go_error(harness
         diag = harness.wait_diagnostics(lambda d: d['faults active'] != 'none')
     assert diag['level'] == 2 and 'over range' in diag['faults active']
     assert int(diag['fault events over range']) >= 1
+    assert diag['tilt stability at this drive'].startswith('tilts stable at the drive')
     assert outputs(harness)[1][-1, 0] == 3.0
 
 
@@ -565,3 +567,81 @@ def test_replay_ros_into_the_node_reproduces_the_offline_replay_of_the_delivered
             want.angular_velocity.x, want.angular_velocity.y)
         v, w = harness.vectors['tilt'][ns].vector, recorded['/gyro/tilt'][ns].vector
         assert (v.x, v.y, v.z) == (w.x, w.y, w.z)
+
+
+def test_contact_is_a_fault_the_bounce_saturates_at_the_gap_and_the_fault_clears(
+        harness, ros_env):
+    # 3e4 m/s^2 along E3 pushes the rotor down by f / w_b^2, about 6 um: beyond the 5 um gap
+    gap = load_config('default').device.gap
+    shock = np.array([0.0, 0.0, 3.0e4])
+    calm = [(BASE_NS + k * PERIOD_NS, np.zeros(3), GRAVITY) for k in range(40)]
+    hit = [(BASE_NS + (40 + k) * PERIOD_NS, np.zeros(3), shock) for k in range(40)]
+    after = [(BASE_NS + (80 + k) * PERIOD_NS, np.zeros(3), GRAVITY) for k in range(60)]
+    with gyro_node(ros_env) as output:
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in calm + hit])
+        harness.wait_for_stamp(hit[-1][0])
+        during = harness.wait_diagnostics(lambda d: d['faults active'] == 'contact')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in after])
+        harness.wait_for_stamp(after[-1][0])
+        cleared = harness.wait_diagnostics(
+            lambda d: d['faults active'] == 'none' and int(d['inputs imu']) >= 130)
+        assert output.wait_for('sensor fault: contact', 5.0)
+    assert during['level'] == 2 and during['message'] == 'sensor fault: contact'
+    tilt = harness.vectors['tilt']
+    assert abs(tilt[hit[-1][0]].vector.z) == pytest.approx(gap, rel=1e-12)  # saturated
+    assert abs(tilt[after[-1][0]].vector.z) < 0.01 * gap
+    assert cleared['level'] == 0 and cleared['fault events contact'] == '1'
+
+
+def test_output_rate_decimates_and_a_long_gap_is_integrated_through_and_reported(
+        harness, ros_env):
+    first = [(BASE_NS + k * PERIOD_NS, np.array([5.0, 0.0, 0.0]), GRAVITY) for k in range(150)]
+    resume = first[-1][0] + 50 * PERIOD_NS  # 50 ms without input, max_gap 20 ms
+    second = [(resume + k * PERIOD_NS, np.array([5.0, 0.0, 0.0]), GRAVITY) for k in range(150)]
+    with gyro_node(ros_env, '-p', 'output_rate:=100.0', '-p', 'max_gap:=0.02'):
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in first + second])
+        harness.wait_for_stamp(second[-10][0])
+        diag = harness.wait_diagnostics(lambda d: int(d['inputs imu']) >= 285)
+    stamps, rates = outputs(harness)
+    # one output per 10 ms of stamps at most; a lost input may only delay one
+    assert np.all(np.diff(stamps) >= 10 * PERIOD_NS)
+    assert 26 <= len(stamps) <= 30 and resume in stamps
+    assert diag['gaps'] == '1' and float(diag['longest gap (s)']) == pytest.approx(0.05)
+    assert diag['level'] == 1 and diag['message'] == 'inputs rejected or gaps seen'
+    assert abs(rates[-1, 0] - 5.0) < 0.05  # integrated through the gap, still reading
+
+
+def test_full_model_reports_its_real_time_factor_and_warns_when_behind(harness, ros_env):
+    inputs = [(BASE_NS + k * PERIOD_NS, np.array([5.0, 0.0, 0.0]), GRAVITY) for k in range(60)]
+    with gyro_node(ros_env, '-p', 'model:=full'):
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in inputs], period_s=10e-3)
+        harness.wait_for_stamp(inputs[-1][0])
+        diag = harness.wait_diagnostics(lambda d: d['model'] == 'full'
+                                        and d['real-time factor (simulated s / callback s)']
+                                        != 'n/a')
+    factor = float(diag['real-time factor (simulated s / callback s)'])
+    assert factor > 0
+    # 24 RK8 steps per 20.5 kHz drive period run at about 0.4x real time on this machine:
+    # whichever side of 1 it lands on, the level and message must say so
+    behind = 'slower than real time' in diag['message']
+    assert behind == (factor < 1) and (diag['level'] == 1 if behind else diag['level'] == 0)
+
+
+def test_a_drive_in_the_unstable_band_is_warned_about_at_start_and_in_diagnostics(
+        harness, ros_env, tmp_path):
+    config = yaml.safe_load((REPO_ROOT / 'config' / 'default.yaml').read_text())
+    config['drive']['frequency_hz'] = 20750.0  # inside the parametric band 20.66-20.89 kHz
+    path = tmp_path / 'unstable.yaml'
+    path.write_text(yaml.safe_dump(config))
+    with gyro_node(ros_env, '-p', f'config_file:={path}') as output:
+        harness.wait_matched('imu')
+        diag = harness.wait_diagnostics(lambda d: True)
+    assert any('tilts parametrically unstable' in line and 'WARN' in line
+               for line in output.lines)
+    assert diag['level'] == 1
+    assert diag['message'] in ('the drive setting makes the tilts parametrically unstable',
+                               'the drive setting makes the rotor touch down')
+    assert diag['tilt stability at this drive'].startswith('tilts parametrically unstable')

@@ -13,7 +13,10 @@ state unchanged: non-finite fields, absurd magnitudes (``conversions.MAX_INPUT_*
 ``frame_id`` on stamped inputs, a stamp that repeats or goes backwards. A gap longer than
 ``max_gap`` is integrated through (inputs linear across it) and counted. ``contact`` and
 ``over range`` are sensor faults: the outputs saturate (the Emulator does it) and diagnostics
-are ERROR while one is active.
+are ERROR while one is active. Diagnostics also WARN when the model runs slower than real
+time (simulated seconds per second of callback time below 1, e.g. ``model:=full`` at a high
+drive frequency) and when the configured drive makes the tilts parametrically unstable or
+the rotor touch down (:func:`gyro_sim.model.stability.operating_point`, also logged at start).
 
 ``main()`` spins rclpy's ``EventsExecutor`` (``rclpy.experimental``, in Jazzy since rclpy
 7.1.4): it costs about 0.17 ms of CPU per input message here against 0.6 ms for the
@@ -60,7 +63,7 @@ from sensor_msgs.msg import Imu
 from gyro_sim.bag import offline, topics
 from gyro_sim.bag.writer import BagWriter
 from gyro_sim.errors import ConfigError, GyroSimError
-from gyro_sim.model import slow
+from gyro_sim.model import slow, stability
 from gyro_sim.model.emulator import Reading
 from gyro_sim.model.params import load_config
 from gyro_sim.ros import conversions, parameters
@@ -103,6 +106,11 @@ class GyroNode(Node):
         self._max_latency_ns = 0
         self._window = [0.0, 0]  # simulated s, callback ns since the last diagnostics
         self._validity = slow.validity(self.config, 0.0, 0.0)
+        # Floquet stability of the tilts at the configured drive (~0.6 s, once per config)
+        self._stability = stability.operating_point(self.config)
+        if not self._stability.stable or self._stability.touches_down:
+            self.get_logger().warning(f'config {values["config_file"]}: '
+                                      f'{self._stability.message}')
 
         self._pubs = tuple(self.create_publisher(kind, topic, conversions.OUTPUT_QOS)
                            for kind, topic in (
@@ -208,7 +216,8 @@ class GyroNode(Node):
         elapsed = time.perf_counter_ns() - start_ns
         self._latency_ns.append(elapsed)
         self._max_latency_ns = max(self._max_latency_ns, elapsed)
-        self._window[1] += elapsed
+        if step.gap_s is not None:  # the first input simulates no time: not in the factor
+            self._window[1] += elapsed
 
     def _track(self, reading: Reading) -> None:
         previous = self._last_reading.faults if self._last_reading else ()
@@ -227,14 +236,16 @@ class GyroNode(Node):
         self._validity = slow.validity(self.config, self._max_rate, self._max_tilt)
         simulated, callback_ns = self._window
         self._window = [0.0, 0]
+        factor = simulated / (callback_ns * 1e-9) if callback_ns else None
         faults = self._last_reading.faults if self._last_reading else ()
         latencies = np.array(self._latency_ns) * 1e-3 if self._latency_ns else np.zeros(1)
         values = {
             'model': self.params['model'],
             'config_file': self.params['config_file'],
             'slow model validity': '; '.join(self._validity) or 'inside its regime',
+            'tilt stability at this drive': self._stability.message,
             'real-time factor (simulated s / callback s)':
-                f'{simulated / (callback_ns * 1e-9):.3g}' if callback_ns else 'n/a',
+                'n/a' if factor is None else f'{factor:.3g}',
             'callback latency p50 (us)': f'{np.percentile(latencies, 50):.1f}',
             'callback latency p99 (us)': f'{np.percentile(latencies, 99):.1f}',
             'callback latency max (us)': f'{self._max_latency_ns * 1e-3:.1f}',
@@ -252,6 +263,14 @@ class GyroNode(Node):
             values[f'fault events {fault}'] = str(count)
         if faults:
             level, message = DiagnosticStatus.ERROR, 'sensor fault: ' + ', '.join(faults)
+        elif factor is not None and factor < 1.0:
+            level, message = DiagnosticStatus.WARN, (
+                f'the {self.params["model"]} model runs slower than real time '
+                f'(real-time factor {factor:.3g}): outputs fall behind the inputs')
+        elif not self._stability.stable or self._stability.touches_down:
+            level, message = DiagnosticStatus.WARN, (
+                'the drive setting makes the rotor touch down' if self._stability.touches_down
+                else 'the drive setting makes the tilts parametrically unstable')
         elif self._validity:
             level, message = DiagnosticStatus.WARN, 'outside the slow model regime'
         elif self.processor.rejected or self._gaps:

@@ -239,8 +239,10 @@ def _perturbation(s, om, om_dot, l3, k, nl, zeta2, out):
     e_b = (3.0 * c3 * bb * b + h * nu * nu * (a * a * b.conjugate() - 2.0 * aa * b)
            + c_z * zeta2 * b - h * (om[0] ** 2 - om[2] ** 2) * b
            - 0.5j * kp * phi_amp * alpha_qs)
-    da = 1j / (2.0 * nu) * e_a
-    db = 1j / (2.0 * nu) * e_b
+    # i / (2 nu) without a complex division: the same value, bit for bit (real part +0)
+    q = complex(0.0, 1.0 / (2.0 * nu))
+    da = q * e_a
+    db = q * e_b
     out[0] += 2.0 * da.real
     out[1] -= 2.0 * da.imag
     out[2] += 2.0 * db.real

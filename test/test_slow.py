@@ -8,7 +8,12 @@ about its small parameter. In the nonlinear range both carry the cubic terms at 
 """
 
 import copy
+import json
 import math
+import os
+from pathlib import Path
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -212,3 +217,31 @@ def test_cached_exponentials_give_the_computed_ones_bit_for_bit(default):
     misses = stepper._cache[2][0]
     assert 0 < misses < slow.EXP_CACHE_SIZE  # most of the 200 steps hit, and it never wrapped
     assert np.isfinite(stepper._cache[0]).sum() == misses
+
+
+_REFERENCE_CHILD = """
+import json, sys
+import numpy as np
+from gyro_sim.model import jit, params, slow
+cfg = params.load_config('default')
+stepper = slow.SlowStepper(cfg)
+tau = cfg.scaling.w_t * (np.arange(21) / 1000.0)
+seg = np.array([0.0, 1e-5, -2e-5, 0.0, 0.0, 0.0, 0.0, -4e-6, 0.0])
+x = stepper.initial(np.zeros(6), seg[1:4])
+out = stepper.run(x, tau, np.tile(seg, (20, 1)))
+print(json.dumps({'compiled': jit.compiled(), 'run': out.tolist()}))
+"""
+
+
+def test_the_pure_python_reference_of_the_slow_flow_gives_the_same_bits():
+    # The kernels with their exponential cache run as plain Python under NUMBA_DISABLE_JIT.
+    results = []
+    for disable in ('1', '0'):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=disable)
+        child = subprocess.run([sys.executable, '-c', _REFERENCE_CHILD], env=env,
+                               capture_output=True, text=True, timeout=120,
+                               cwd=Path(__file__).resolve().parent.parent)
+        assert child.returncode == 0, child.stderr
+        results.append(json.loads(child.stdout))
+    assert [r['compiled'] for r in results] == [False, True]
+    assert np.array_equal(results[0]['run'], results[1]['run'])

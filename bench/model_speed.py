@@ -99,7 +99,8 @@ def slow_vs_full() -> list[Row]:
 
 def _per_second(config, model, horizon, repeat=1):
     inputs = Inputs.still(RATE)
-    simulate.run(config, inputs, min(horizon, 0.01), INPUT_RATE, model)  # warm up
+    # warm up: compiled code loaded, and a slow run's first second here is up to 2x slower
+    simulate.run(config, inputs, horizon if model == 'slow' else 0.01, INPUT_RATE, model)
     return best_time(lambda: simulate.run(config, inputs, horizon, INPUT_RATE, model),
                      repeat) / horizon
 
@@ -110,7 +111,7 @@ def cost_growth() -> list[Row]:
     rows = []
     section = 'cost growth'
     for model, horizons in (('full', (0.05, 0.1, 0.2)), ('slow', (0.5, 1.0, 2.0))):
-        costs = [_per_second(default, model, h) for h in horizons]
+        costs = [_per_second(default, model, h, 1 if model == 'full' else 3) for h in horizons]
         text = ', '.join(f'{h:g} s: {c:.3g}' for h, c in zip(horizons, costs))
         rows.append(Row(section, f'{model}: wall s per simulated s vs horizon', text,
                         'linear (ratio 1)', f'{costs[-1] / costs[0]:.2f}',
@@ -118,13 +119,30 @@ def cost_growth() -> list[Row]:
     drives = (5e3, 10e3, 20e3, 40e3)
     for model, horizon, expect in (('full', 0.05, 'grows ~ drive (ratio ~8)'),
                                    ('slow', 1.0, 'flat (ratio 1)')):
-        costs = [_per_second(scaled(default, f), model, horizon) for f in drives]
+        costs = [_per_second(scaled(default, f), model, horizon, 1 if model == 'full' else 3)
+                 for f in drives]
         text = ', '.join(f'{f / 1e3:g} kHz: {c:.3g}' for f, c in zip(drives, costs))
         ratio = costs[-1] / costs[0]
         ok = 5 < ratio < 12 if model == 'full' else 0.8 < ratio < 1.25
         rows.append(Row(section, f'{model}: wall s per simulated s vs drive, {horizon:g} s',
                         text, expect, f'{ratio:.2f} (40 vs 5 kHz)', 'met' if ok else 'NOT met'))
+    costs = [_batch_per_second(scaled(default, f)) for f in drives]
+    text = ', '.join(f'{f / 1e3:g} kHz: {c:.3g}' for f, c in zip(drives, costs))
+    ratio = costs[-1] / costs[0]
+    rows.append(Row(section, 'slow: SlowStepper.run, wall s per simulated s vs drive, 1 kHz '
+                    'input', text, 'flat (ratio 1)', f'{ratio:.2f} (40 vs 5 kHz)',
+                    'met' if 0.8 < ratio < 1.25 else 'NOT met'))
     return rows
+
+
+def _batch_per_second(config, duration=5.0):
+    t, w, f = _input_samples(duration)
+    segs = ensemble.linear_segments(config.scaling, t, w, f)
+    tau = config.scaling.w_t * t
+    stepper = slow.SlowStepper(config)
+    x0 = stepper.initial(np.zeros(6), segs[0, 1:4])
+    stepper.run(x0.copy(), tau, segs)
+    return best_time(lambda: stepper.run(x0.copy(), tau, segs), 3) / duration
 
 
 def _input_samples(duration):

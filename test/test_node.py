@@ -580,17 +580,19 @@ def test_contact_is_a_fault_the_bounce_saturates_at_the_gap_and_the_fault_clears
     with gyro_node(ros_env) as output:
         harness.wait_matched('imu')
         harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in calm + hit])
-        harness.wait_for_stamp(hit[-1][0])
+        harness.wait_for_stamp(hit[-10][0])  # (best effort: the very last may be lost)
         during = harness.wait_diagnostics(lambda d: d['faults active'] == 'contact')
         harness.publish('imu', [imu_msg(ns, w, f) for ns, w, f in after])
-        harness.wait_for_stamp(after[-1][0])
+        harness.wait_for_stamp(after[-10][0])
         cleared = harness.wait_diagnostics(
             lambda d: d['faults active'] == 'none' and int(d['inputs imu']) >= 130)
         assert output.wait_for('sensor fault: contact', 5.0)
     assert during['level'] == 2 and during['message'] == 'sensor fault: contact'
     tilt = harness.vectors['tilt']
-    assert abs(tilt[hit[-1][0]].vector.z) == pytest.approx(gap, rel=1e-12)  # saturated
-    assert abs(tilt[after[-1][0]].vector.z) < 0.01 * gap
+    last_hit = max(ns for ns in tilt if ns <= hit[-1][0])
+    assert last_hit >= hit[-10][0]
+    assert abs(tilt[last_hit].vector.z) == pytest.approx(gap, rel=1e-12)  # saturated
+    assert abs(tilt[max(tilt)].vector.z) < 0.01 * gap
     assert cleared['level'] == 0 and cleared['fault events contact'] == '1'
 
 

@@ -19,8 +19,8 @@ gap (the tilts read saturate at the gap), ``over range`` when a sensed rate exce
 ``rate_range``; the rate outputs then saturate at the range.
 """
 
-from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,9 +30,8 @@ from gyro_sim.model.params import Config
 from gyro_sim.model.simulate import MODELS
 
 
-@dataclass(frozen=True)
-class Reading:
-    """One sensor sample (SI)."""
+class Reading(NamedTuple):
+    """One sensor sample (SI); the arrays are read-only views of one buffer."""
 
     t: float                  # s, the input time it represents
     rate: np.ndarray          # (2,) rad/s, estimates of Om1, Om2 (saturated on a fault)
@@ -65,8 +64,10 @@ class Emulator:
         self._contact = config.device.gap / config.device.radius
         if model == 'slow':
             self._slow = slow.SlowStepper(config)
-        self._last = None  # (t, w, f) of the previous sample
-        self._slopes = (np.zeros(3), np.zeros(3))  # input slopes over the last interval
+        # Per-sample arithmetic on Python floats (the same IEEE operations as numpy's, without
+        # its per-call overhead, which would cost more than the slow model's step).
+        self._last = None  # (t, w, f) of the previous sample, w and f as lists of floats
+        self._slopes = ([0.0] * 3, [0.0] * 3)  # input slopes over the last interval
         self._tilts = np.empty(4)
         self._t0 = 0.0
         self._x = None
@@ -84,16 +85,17 @@ class Emulator:
         origin (e.g. seconds since the first stamp, from integer nanoseconds): a float of
         epoch seconds has a 0.2 us resolution, a visible drive phase at tens of kHz.
         """
-        w = np.asarray(w, dtype=float)
-        f = np.asarray(f, dtype=float)
+        w = np.asarray(w, dtype=float).tolist()
+        f = np.asarray(f, dtype=float).tolist()
         if self._last is None:
-            self._start(t, w)
+            self._start(t, np.array(w))
         else:
             t_prev, w_prev, f_prev = self._last
             if not t > t_prev:
                 raise ValueError(f'time {t!r} does not follow {t_prev!r}')
             dt = t - t_prev
-            self._slopes = (w - w_prev) / dt, (f - f_prev) / dt
+            self._slopes = ([(a - b) / dt for a, b in zip(w, w_prev)],
+                            [(a - b) / dt for a, b in zip(f, f_prev)])
             seg = linear_segment(self._sc, t_prev - self._t0, w_prev, self._slopes[0],
                                  f_prev, self._slopes[1])
             self._advance(seg, seg[0], self._sc.w_t * (t - self._t0))
@@ -131,7 +133,7 @@ class Emulator:
                 self._z = self._ring.mean(axis=1)
         self._k = k1
 
-    def _reading(self, t: float, w: np.ndarray, f: np.ndarray) -> Reading:
+    def _reading(self, t: float, w: list[float], f: list[float]) -> Reading:
         x = self._x
         if self.model == 'slow':
             # quasi-static tilts from the slope of the interval just integrated (causal)
@@ -157,7 +159,8 @@ class Emulator:
         if max(abs(rate[0]), abs(rate[1])) > self.rate_range:
             faults.append('over range')
             rate = [min(max(r, -self.rate_range), self.rate_range) for r in rate]
-        return Reading(t=t, rate=np.array(rate), in_phase=np.array([p1.real, p2.real]),
-                       quadrature=np.array([p1.imag, p2.imag]),
-                       tilt=np.array([alpha, beta, zeta * self.config.device.radius]),
-                       true_rate=w.copy(), faults=tuple(faults))
+        values = np.array([*rate, p1.real, p2.real, p1.imag, p2.imag, alpha, beta,
+                           zeta * self.config.device.radius, *w])
+        values.flags.writeable = False
+        return Reading(t=t, rate=values[0:2], in_phase=values[2:4], quadrature=values[4:6],
+                       tilt=values[6:9], true_rate=values[9:12], faults=tuple(faults))

@@ -70,6 +70,7 @@ from gyro_sim.ros import conversions, parameters
 from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LOOPBACK_RANGE
 
 DIAGNOSTICS_PERIOD_S = 1.0
+LISTENERS_PERIOD_S = 0.1  # how often the subscriber counts of the outputs are refreshed
 SPIN_TIMEOUT_S = 0.1  # how often the spin loop looks at rclpy.ok() when no event comes
 WARN_THROTTLE_S = 1.0
 LATENCY_WINDOW = 10000  # callbacks kept for the latency percentiles
@@ -123,6 +124,8 @@ class GyroNode(Node):
         self.create_subscription(TwistStamped, 'substrate/twist_stamped',
                                  self._on_twist_stamped, qos_profile_sensor_data)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self._heard = (False,) * len(self._pubs)
+        self.create_timer(LISTENERS_PERIOD_S, self._refresh_listeners)
         self.add_on_set_parameters_callback(self._validate)
         self.add_post_set_parameters_callback(self._on_parameters_set)
         self._recorder = self._open_recording(values) if values['record'] else None
@@ -191,7 +194,10 @@ class GyroNode(Node):
 
     def _step(self, source: str, msg) -> None:
         start_ns = time.perf_counter_ns()
-        received_ns = self.get_clock().now().nanoseconds
+        # The receive time is the stamp of a plain Twist and the log time of a recording;
+        # reading the clock costs ~15 us, so only then.
+        received_ns = (self.get_clock().now().nanoseconds
+                       if source == 'twist' or self._recorder is not None else 0)
         self._inputs[source] += 1
         step = self.processor.process(source, msg, received_ns)
         if step.reason:
@@ -206,9 +212,10 @@ class GyroNode(Node):
                 self._longest_gap = max(self._longest_gap, step.gap_s)
         self._track(step.reading)
         if step.outputs is not None:
-            # A publish costs about 0.1 ms here even with no subscriber: skip unheard topics.
-            for pub, out in zip(self._pubs, step.outputs):
-                if pub.get_subscription_count():
+            # A publish costs about 0.1 ms even with no subscriber: unheard topics are skipped
+            # (the counts are refreshed by a timer: asking per message costs ~15 us each).
+            for pub, heard, out in zip(self._pubs, self._heard, step.outputs):
+                if heard:
                     pub.publish(out)
             if self._recorder is not None:
                 offline.write_outputs(self._recorder, step.outputs, received_ns)
@@ -219,6 +226,9 @@ class GyroNode(Node):
         if step.gap_s is not None:  # the first input simulates no time: not in the factor
             self._window[1] += elapsed
 
+    def _refresh_listeners(self) -> None:
+        self._heard = tuple(pub.get_subscription_count() > 0 for pub in self._pubs)
+
     def _track(self, reading: Reading) -> None:
         previous = self._last_reading.faults if self._last_reading else ()
         for fault in reading.faults:
@@ -227,8 +237,9 @@ class GyroNode(Node):
                 self.get_logger().error(f'sensor fault: {fault}',
                                         throttle_duration_sec=WARN_THROTTLE_S)
         self._last_reading = reading
-        self._max_rate = max(self._max_rate, float(np.max(np.abs(reading.true_rate))))
-        self._max_tilt = max(self._max_tilt, math.hypot(reading.tilt[0], reading.tilt[1]))
+        w1, w2, w3 = reading.true_rate.tolist()
+        self._max_rate = max(self._max_rate, abs(w1), abs(w2), abs(w3))
+        self._max_tilt = max(self._max_tilt, math.hypot(*reading.tilt[:2].tolist()))
 
     # diagnostics ------------------------------------------------------------------------
 

@@ -77,3 +77,21 @@ def test_faults_saturate_the_outputs(config):
     assert 'over range' in readings[-1].faults
     assert np.abs(readings[-1].rate).max() == pytest.approx(2.0)
     assert readings[0].faults == ()
+
+
+def test_full_demodulation_does_not_depend_on_how_the_inputs_are_split():
+    # A 10 kHz drive with 1 kHz inputs puts a grid point of the demodulator (32 a period)
+    # on each input time, within round-off on either side: each such point must be taken
+    # there, not skipped or left unset. Splitting every interval in two changes nothing.
+    config = load_config('default').with_drive(frequency_hz=10000.0)
+    w, f = np.array([5.0, 2.0, 0.0]), np.array([0.0, 0.0, STANDARD_GRAVITY])
+    whole, halves = emulator.Emulator(config, 'full'), emulator.Emulator(config, 'full')
+    whole.update(0.0, w, f)
+    halves.update(0.0, w, f)
+    for k in range(1, 81):
+        a = whole.update(k * 1e-3, w, f)
+        halves.update((k - 0.5) * 1e-3, w, f)
+        b = halves.update(k * 1e-3, w, f)
+        if k > 1:
+            assert np.allclose(a.rate, b.rate, rtol=1e-9, atol=1e-12), k
+            assert np.allclose(a.quadrature, b.quadrature, rtol=1e-9, atol=1e-12), k

@@ -26,8 +26,43 @@ import numpy as np
 
 from gyro_sim.model import electronics, integrate, slow
 from gyro_sim.model.inputs import linear_segment
+from gyro_sim.model.jit import jit
 from gyro_sim.model.params import Config
 from gyro_sim.model.simulate import MODELS
+
+
+@jit
+def _advance_demodulated(model, x, tau0, tau1, seg, c, k_last, h, ring, z, steps_per_period,
+                         rk_a, rk_b, rk_c):
+    """
+    Integrate ``x`` to ``tau1``, demodulating alpha and beta at each grid point ``k h``.
+
+    The products ``2 x e^(i nu k h)`` of the current period go into ``ring`` (2 x n, n points
+    a period); at each period's end ``z`` gets their means, ``(Z_alpha, Z_beta)``. Compiled
+    with the integration: one call per input (a Python loop over the points cost more than
+    the integration). Returns the index of the last grid point reached.
+    """
+    n = ring.shape[1]
+    k = np.empty((rk_b.shape[0], 6))
+    y = np.empty(6)
+    k1 = int(math.floor(tau1 / h + 1e-9))
+    tau = tau0
+    for point in range(k_last + 1, k1 + 1):
+        # the last point may lie up to 1e-9 h past tau1 (the tolerance above): taken at tau1
+        target = min(point * h, tau1)
+        if target > tau:
+            integrate.advance(model, x, tau, target, seg, c, steps_per_period, rk_a, rk_b,
+                              rk_c, k, y)
+            tau = target
+        ref = 2.0 * np.exp(1j * (c.nu * point * h))
+        ring[0, point % n] = x[0] * ref
+        ring[1, point % n] = x[2] * ref
+        if point % n == 0:
+            z[0] = ring[0].sum() / n
+            z[1] = ring[1].sum() / n
+    if tau1 > tau:
+        integrate.advance(model, x, tau, tau1, seg, c, steps_per_period, rk_a, rk_b, rk_c, k, y)
+    return k1
 
 
 class Reading(NamedTuple):
@@ -118,20 +153,10 @@ class Emulator:
             self._slow.step(self._x, seg, tau0, tau1)
             return
         n = electronics.DEMOD_SAMPLES
-        h = 2 * math.pi / self._c.nu / n
-        k1 = int(math.floor(tau1 / h + 1e-9))
-        grid = np.append(np.arange(self._k + 1, k1 + 1) * h, tau1)
-        states = np.empty((len(grid), 6))
-        edges = np.array([tau0, tau1])
-        integrate.sample(integrate.MODEL_INDEX[self.model], self._x, edges, seg[None, :],
-                         grid, self._c, integrate.STEPS_PER_PERIOD, integrate.RK_A,
-                         integrate.RK_B, integrate.RK_C, states)
-        for i, k in enumerate(range(self._k + 1, k1 + 1)):
-            ref = 2.0 * np.exp(1j * self._c.nu * k * h)
-            self._ring[:, k % n] = states[i, 0] * ref, states[i, 2] * ref
-            if k % n == 0:
-                self._z = self._ring.mean(axis=1)
-        self._k = k1
+        self._k = _advance_demodulated(
+            integrate.MODEL_INDEX[self.model], self._x, tau0, tau1, seg, self._c, self._k,
+            2 * math.pi / self._c.nu / n, self._ring, self._z, integrate.STEPS_PER_PERIOD,
+            integrate.RK_A, integrate.RK_B, integrate.RK_C)
 
     def _reading(self, t: float, w: list[float], f: list[float]) -> Reading:
         x = self._x

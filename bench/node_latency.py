@@ -5,9 +5,10 @@ Usage: ``.venv/bin/python bench/node_latency.py [--rates 1000 2000] [--seconds 5
 (``bench/run.py`` calls :func:`measure`). Starts ``gyro_node`` (slow model, source tree) on
 loopback in a domain of its own, a fresh one per rate, publishes ``substrate/imu`` at each
 rate for the given time with wall-clock stamps, and subscribes to ``gyro/imu`` only (so the
-node publishes one topic; see node.py). Prints per rate: end-to-end latency (input publish to
-output receive, from the stamp, p50/p99/max), the node's own callback latency (receive to
-publish, from its diagnostics, p50/p99/max), drops (inputs without an output), late outputs
+node publishes one topic; see node.py), or with ``--all-outputs`` to all four. Prints per
+rate: end-to-end latency (input publish to output receive, from the stamp, p50/p99/max),
+the node's own callback latency (receive to publish, from its diagnostics, p50/p99/max),
+drops (inputs without an output), late outputs
 (received more than one input period after their input) and the node's CPU % (from /proc
 over the run).
 """
@@ -21,10 +22,11 @@ import sys
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3Stamped
 import numpy as np
 import rclpy
 from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
@@ -97,9 +99,12 @@ def _stop_node(process):
             process.wait()
 
 
-def measure(rates: list[float], seconds: float) -> list[dict]:
+def measure(rates: list[float], seconds: float, all_outputs: bool = False) -> list[dict]:
     """
     Run the benchmark at each input rate (Hz), a fresh node each; return the figures per rate.
+
+    With ``all_outputs`` the benchmark also subscribes to ``gyro/tilt``, ``gyro/quadrature``
+    and ``gyro/rate_error``, so the node publishes all four outputs of each input.
 
     Each dict: ``rate``, ``sent``, ``outputs``, ``late``, ``e2e`` and ``node`` (p50, p99,
     max in us), ``cpu`` (% of one core).
@@ -109,7 +114,7 @@ def measure(rates: list[float], seconds: float) -> list[dict]:
     context = Context()
     rclpy.init(context=context)
     node = rclpy.create_node('node_latency_bench', context=context)
-    executor = SingleThreadedExecutor(context=context)
+    executor = EventsExecutor(context=context)  # as the node: cheap per message
     executor.add_node(node)
     received: list[int] = []
     diagnostics: list[dict] = []
@@ -126,6 +131,10 @@ def measure(rates: list[float], seconds: float) -> list[dict]:
         Imu, 'gyro/imu', on_output, QoSProfile(depth=1000,
                                                reliability=ReliabilityPolicy.RELIABLE))
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 10)
+    if all_outputs:
+        for topic in ('gyro/tilt', 'gyro/quadrature', 'gyro/rate_error'):
+            node.create_subscription(Vector3Stamped, topic, lambda msg: None, QoSProfile(
+                depth=1000, reliability=ReliabilityPolicy.RELIABLE))
     results = []
     process = None
     try:
@@ -152,10 +161,12 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--rates', type=float, nargs='+', default=[1000.0, 2000.0])
     parser.add_argument('--seconds', type=float, default=5.0)
+    parser.add_argument('--all-outputs', action='store_true',
+                        help='subscribe to all four outputs, not only gyro/imu')
     options = parser.parse_args()
     print(f'{"rate Hz":>8} {"sent":>6} {"out":>6} {"drop %":>7} {"late":>6} '
           f'{"e2e p50/p99/max us":>22} {"node p50/p99/max us":>22} {"node CPU %":>10}')
-    for r in measure(options.rates, options.seconds):
+    for r in measure(options.rates, options.seconds, options.all_outputs):
         drop = 100.0 * (r['sent'] - r['outputs']) / r['sent']
         e2e = '/'.join(f'{x:.0f}' for x in r['e2e'])
         print(f'{r["rate"]:8.0f} {r["sent"]:6d} {r["outputs"]:6d} {drop:7.2f} {r["late"]:6d} '

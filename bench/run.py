@@ -49,12 +49,17 @@ def node_rows() -> list[Row]:
 
     section = 'node over DDS (slow model)'
     out = []
-    for r in node_latency.measure(list(NODE_RATES), NODE_SECONDS):
-        kilo = f'{r["rate"] / 1e3:g} kHz'
+    runs = node_latency.measure(list(NODE_RATES), NODE_SECONDS)
+    runs += node_latency.measure([1000.0], NODE_SECONDS, all_outputs=True)
+    for index, r in enumerate(runs):
+        kilo = f'{r["rate"] / 1e3:g} kHz' + (
+            ', all four outputs subscribed' if index == len(NODE_RATES) else '')
         p50, p99, peak = r['node']
         drops = r['sent'] - r['outputs']
         measured = f'{p50}/{p99}/{peak} us'
-        if r['rate'] == 4000.0:
+        # targets: issue 7 at 4 kHz (gyro/imu heard), issue 4 at 1 kHz (all outputs heard)
+        targeted = r['rate'] == 4000.0 or index == len(NODE_RATES)
+        if targeted:
             p99_ok = p99 != '?' and float(p99) < 1000.0
             out.append(Row(section, f'{kilo}: receive-to-publish p50/p99/max', measured,
                            'p99 < 1000 us', f'{1000.0 / float(p99):.2f}' if p99 != '?' else '',
@@ -67,8 +72,8 @@ def node_rows() -> list[Row]:
         loss = (f'{drops} dropped of {r["sent"]} ({100 * drops / r["sent"]:.2f} %), '
                 f'{r["late"]} late, node CPU {r["cpu"]:.0f} %')
         out.append(Row(section, f'{kilo}: drops, late (> 1 input period), CPU', loss,
-                       'no drops' if r['rate'] == 4000.0 else '', '',
-                       ('met' if drops == 0 else 'NOT met') if r['rate'] == 4000.0 else ''))
+                       'no drops' if targeted else '', '',
+                       ('met' if drops == 0 else 'NOT met') if targeted else ''))
     return out
 
 

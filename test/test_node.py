@@ -413,7 +413,7 @@ def test_bad_inputs_are_rejected_counted_and_leave_the_state_alone(harness, ros_
     # sensor-data QoS is best effort: on a loaded 2-core machine a paced input can be lost too
     assert int(diag['inputs imu']) >= expected
     assert diag['level'] == 1 and diag['model'] == 'slow'  # WARN: inputs were rejected
-    # the burst outruns the node's sensor-data queue (depth 5): most of it may be lost
+    # the burst (100 inputs at 10 kHz) may outrun the node: some of it may be lost
     stamps, readings = check_against_offline(harness, good + burst + after,
                                              min_outputs=int(0.8 * (len(good) + len(after))))
     assert stamps[-1] == after[-1][0]

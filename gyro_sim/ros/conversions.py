@@ -31,7 +31,7 @@ import math
 
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 import numpy as np
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
 
 from gyro_sim.model.emulator import Reading
@@ -48,6 +48,10 @@ TWIST_LINEAR_MODES = ('gravity', 'differentiate')
 MODEL_RELATIVE_ERROR = 0.01  # the calibrated slow model's accuracy (issue 4: within 1 %)
 MIN_RATE_STDDEV = 1.0e-4  # rad/s
 OUTPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# Inputs: rclpy's sensor-data profile (best effort, volatile, keep last) with a deeper queue:
+# 5 samples are 5 ms at 1 kHz, less than one pause of the Python process.
+INPUT_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
 
 
 def stamp_to_ns(stamp) -> int:

@@ -42,6 +42,7 @@ at run time are not recorded. ``main()`` closes the file on its way out, after a
 
 from collections import Counter, deque
 import copy
+import gc
 import math
 import sys
 import time
@@ -57,7 +58,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 from gyro_sim.bag import offline, topics
@@ -118,11 +118,11 @@ class GyroNode(Node):
             (Imu, 'gyro/imu'), (Vector3Stamped, 'gyro/tilt'),
             (Vector3Stamped, 'gyro/quadrature'), (Vector3Stamped, 'gyro/rate_error')))
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(Imu, 'substrate/imu', self._on_imu, qos_profile_sensor_data)
+        self.create_subscription(Imu, 'substrate/imu', self._on_imu, conversions.INPUT_QOS)
         self.create_subscription(Twist, 'substrate/twist', self._on_twist,
-                                 qos_profile_sensor_data)
+                                 conversions.INPUT_QOS)
         self.create_subscription(TwistStamped, 'substrate/twist_stamped',
-                                 self._on_twist_stamped, qos_profile_sensor_data)
+                                 self._on_twist_stamped, conversions.INPUT_QOS)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         self._heard = (False,) * len(self._pubs)
         self.create_timer(LISTENERS_PERIOD_S, self._refresh_listeners)
@@ -315,6 +315,9 @@ def main(args: list[str] | None = None) -> int:
         return 1
     executor = EventsExecutor()
     executor.add_node(node)
+    # The start-up objects (modules, compiled kernels, tables) never die: keep them out of
+    # the collector's full passes, which otherwise pause a callback for milliseconds.
+    gc.freeze()
     try:
         if loopback_applied:
             node.get_logger().info(

@@ -23,13 +23,15 @@ the rotor touch down (:func:`gyro_sim.model.stability.operating_point`, also log
 ``SingleThreadedExecutor``, whose Python wait-set rebuild per message would take most of a
 core at 1 kHz. It is spun with ``spin_once`` in a loop on ``rclpy.ok()``: its ``spin()``
 (rclpy 7.1.6, the wheels' version) stalled here, with no discovery and no callback.
-rclpy's default signal handlers cover SIGINT and SIGTERM: either one shuts the context down,
-the loop ends and the process exits with status 0. Outputs are published inside the input
-callback, so nothing is pending then. The executor is created before "gyro_node ready" is
-logged, so a signal that comes later finds it in place. A signal that arrives while the
-executor waits can surface as RCLError ("context is not valid"): once the context is down
-that is the shutdown we asked for, not a failure. A bad parameter at start logs one error
-and exits with status 1.
+SIGINT and SIGTERM are handled by the node itself, not by rclpy's handlers (which raise
+KeyboardInterrupt wherever the main thread is, also inside a callback run by the C++
+executor: a SIGINT just after start crashed the process at exit, 4 times in 6): the
+handler only records the signal, the loop ends within ``SPIN_TIMEOUT_S``, then the executor,
+the recording, the node and the context are closed in that order and the process exits with
+status 0. Outputs are published inside the input callback, so nothing is pending then. A
+signal during start-up ends the node as soon as it is ready. An RCLError ("context is not
+valid") after the context went down is the shutdown itself, not a failure. A bad parameter at
+start logs one error and exits with status 1.
 
 Recording (``record`` parameter, an MCAP path): every accepted input, as received, on its
 topic, and every output reading (all four topics, heard or not), in the layout of
@@ -44,6 +46,7 @@ from collections import Counter, deque
 import copy
 import gc
 import math
+import signal
 import sys
 import time
 
@@ -58,6 +61,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import Imu
 
 from gyro_sim.bag import offline, topics
@@ -306,7 +310,14 @@ def main(args: list[str] | None = None) -> int:
     """
     # rcl reads the discovery range in rclpy.init(), so the default must be in place first.
     loopback_applied = apply_loopback_default()
-    rclpy.init(args=args)
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop: list[int] = []  # the signals received; the spin loop ends at the first
+
+    def request_stop(signum: int, frame) -> None:
+        stop.append(signum)
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, request_stop)
     try:
         node = GyroNode()
     except (ConfigError, ParameterException, ValueError) as error:
@@ -327,9 +338,9 @@ def main(args: list[str] | None = None) -> int:
         node.get_logger().info(
             f'gyro_node ready: model {p["model"]}, config {p["config_file"]}, '
             f'frame_id {p["frame_id"]}, output_rate {p["output_rate"]}')
-        while rclpy.ok():
+        while rclpy.ok() and not stop:
             executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     except RCLError:
         if rclpy.ok():

@@ -159,6 +159,12 @@ class _Node:
         return rest
 
 
+def _gyro_sim_command() -> str:
+    """Return how to run ``gyro-sim``: the venv's script beside this Python, or the name."""
+    script = Path(sys.executable).parent / 'gyro-sim'
+    return str(script) if script.is_file() else 'gyro-sim'
+
+
 def write_steps_csv(path: Path, rows: list[StepRow]) -> None:
     """Write the step table as CSV (SI units; settling time empty when not settled)."""
     with path.open('w', newline='') as stream:
@@ -255,5 +261,6 @@ def run(args: argparse.Namespace) -> int:
         plot_path = out_dir / 'demo.png'
         _plot(plot_path, live)
         print(f'plot: {plot_path}')
-    print(f'replay it: gyro-sim replay {recording} --check   (or --ros to republish it)')
+    print(f'replay it: {_gyro_sim_command()} replay {recording} --check   (or --ros to '
+          'republish it)')
     return 0 if checked else 1

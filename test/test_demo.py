@@ -44,7 +44,8 @@ def test_the_demo_runs_live_and_its_table_matches_an_offline_replay(tmp_path, ro
     out = result.stdout
     assert 'check: passed' in out  # the live recording replays offline bit for bit
     assert (out_dir / 'demo.png').stat().st_size > 10_000
-    assert f'replay it: gyro-sim replay {out_dir / "demo_run.mcap"} --check' in out
+    assert re.search(rf'replay it: \S*gyro-sim replay {re.escape(str(out_dir))}/demo_run.mcap '
+                     '--check', out)
     readings, sent = map(int, re.search(r'(\d+) readings from (\d+) inputs sent', out).groups())
     # best-effort inputs, a loaded 2-core machine: an input may be lost (hence --rate 0.5)
     assert sent == 221 and readings >= 0.9 * sent

@@ -100,19 +100,22 @@ def _run_slow(config, order, tau_edges, segs, tau, x0, progress):
     c = config.coeffs
     stepper = slow.SlowStepper(config, order)
     x = stepper.initial(x0, segs[0][1:4])
-    out = np.empty((len(tau), 6))
-    out[0] = x
-    report = max(1, len(tau) // 100)
-    for i in range(1, len(tau)):
-        t0, t1 = tau[i - 1], tau[i]
-        # split the step at input breakpoints
-        inner = tau_edges[(tau_edges > t0) & (tau_edges < t1)]
-        for a, b in zip(np.concatenate([[t0], inner]), np.concatenate([inner, [t1]])):
-            k = min(int(np.searchsorted(tau_edges, a, side='right')) - 1, len(segs) - 1)
-            stepper.step(x, segs[k], a, b)
-        out[i] = x
-        if progress is not None and i % report == 0:
-            progress(i / (len(tau) - 1))
+    # The output times and the input breakpoints between them: each interval has one input
+    # segment. SlowStepper.run steps them in compiled chunks (about 1 % of the run each, for
+    # the progress report): the states of one step call per interval, bit for bit.
+    inner = tau_edges[(tau_edges > tau[0]) & (tau_edges < tau[-1])]
+    edges = np.union1d(tau, inner)
+    seg_of = np.clip(np.searchsorted(tau_edges, edges[:-1], side='right') - 1, 0, len(segs) - 1)
+    states = np.empty((len(edges), 6))
+    states[0] = x
+    chunk = max(1, (len(edges) - 1) // 100)
+    for start in range(0, len(edges) - 1, chunk):
+        stop = min(start + chunk, len(edges) - 1)
+        states[start + 1:stop + 1] = stepper.run(x, edges[start:stop + 1],
+                                                 segs[seg_of[start:stop]])
+        if progress is not None:
+            progress(stop / (len(edges) - 1))
+    out = states[np.searchsorted(edges, tau)]
     seg_index = np.clip(np.searchsorted(tau_edges, tau, side='right') - 1, 0, len(segs) - 1)
     tilts = np.empty((len(tau), 4))
     slow.reconstruct(c, np.ascontiguousarray(out[:, :4]), tau, segs, seg_index, tilts)

@@ -110,12 +110,19 @@ def cost_growth() -> list[Row]:
     default = load_config('default')
     rows = []
     section = 'cost growth'
-    for model, horizons in (('full', (0.05, 0.1, 0.2)), ('slow', (0.5, 1.0, 2.0))):
-        costs = [_per_second(default, model, h, 1 if model == 'full' else 3) for h in horizons]
-        text = ', '.join(f'{h:g} s: {c:.3g}' for h, c in zip(horizons, costs))
-        rows.append(Row(section, f'{model}: wall s per simulated s vs horizon', text,
-                        'linear (ratio 1)', f'{costs[-1] / costs[0]:.2f}',
-                        'met' if 0.8 < costs[-1] / costs[0] < 1.25 else 'NOT met'))
+    # Linear: the marginal cost of a simulated second (the difference quotient of the wall
+    # time between horizons, free of the fixed set-up cost) stays the same as they grow.
+    for model, horizons in (('full', (0.05, 0.1, 0.2)), ('slow', (1.0, 2.0, 4.0))):
+        walls = [_per_second(default, model, h, 1 if model == 'full' else 3) * h
+                 for h in horizons]
+        marginal = [(w2 - w1) / (h2 - h1) for h1, h2, w1, w2 in
+                    zip(horizons, horizons[1:], walls, walls[1:])]
+        text = (', '.join(f'{h:g} s: {w:.3g} s' for h, w in zip(horizons, walls))
+                + '; marginal ' + ', '.join(f'{m:.3g}' for m in marginal) + ' s per s')
+        ratio = marginal[-1] / marginal[0]
+        rows.append(Row(section, f'{model}: wall time vs horizon', text,
+                        'linear (marginal ratio 1)', f'{ratio:.2f}',
+                        'met' if 0.8 < ratio < 1.25 else 'NOT met'))
     drives = (5e3, 10e3, 20e3, 40e3)
     for model, horizon, expect in (('full', 0.05, 'grows ~ drive (ratio ~8)'),
                                    ('slow', 1.0, 'flat (ratio 1)')):

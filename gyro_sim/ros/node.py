@@ -75,7 +75,7 @@ from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LO
 
 DIAGNOSTICS_PERIOD_S = 1.0
 LISTENERS_PERIOD_S = 0.1  # how often the subscriber counts of the outputs are refreshed
-SPIN_TIMEOUT_S = 0.1  # how often the spin loop looks at rclpy.ok() when no event comes
+SPIN_TIMEOUT_S = 0.1  # how often the spin loop looks for a stop signal when no event comes
 WARN_THROTTLE_S = 1.0
 LATENCY_WINDOW = 10000  # callbacks kept for the latency percentiles
 

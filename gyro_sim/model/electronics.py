@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from gyro_sim.model import integrate
+from gyro_sim.model.jit import jit
 from gyro_sim.model.params import Coeffs, Config, STANDARD_GRAVITY
 
 #: Samples per drive period of the demodulator (exact for tilt harmonics below 16).
@@ -46,6 +47,19 @@ def demodulate(theta: np.ndarray, x: np.ndarray) -> np.ndarray:
     return z
 
 
+@jit
+def project(z, g):
+    """Amplitude ``z`` in the frame of gain ``g``: ``z conj(g) / |g|`` (in-phase + i quadrature)."""
+    return z * g.conjugate() / abs(g)
+
+
+@jit
+def _project_many(z1, z2, g1, g2, out):
+    for i in range(z1.shape[0]):
+        out[i, 0] = project(z1[i], g1)
+        out[i, 1] = project(z2[i], g2)
+
+
 @dataclass(frozen=True)
 class Gains:
     """Calibrated complex gains (rad per rad/s) of axis 1 (beta) and axis 2 (alpha)."""
@@ -55,9 +69,11 @@ class Gains:
 
     def project(self, z1: np.ndarray, z2: np.ndarray):
         """``(in_phase, quadrature)`` arrays (n x 2, rad) of the complex amplitudes per axis."""
-        p1 = np.asarray(z1) * np.conj(self.g1) / abs(self.g1)
-        p2 = np.asarray(z2) * np.conj(self.g2) / abs(self.g2)
-        return np.stack([p1.real, p2.real], axis=-1), np.stack([p1.imag, p2.imag], axis=-1)
+        z1 = np.atleast_1d(np.asarray(z1, dtype=complex))
+        z2 = np.atleast_1d(np.asarray(z2, dtype=complex))
+        p = np.empty((len(z1), 2), dtype=complex)
+        _project_many(z1, z2, self.g1, self.g2, p)
+        return p.real.copy(), p.imag.copy()
 
     def rates(self, in_phase: np.ndarray) -> np.ndarray:
         """Rate estimates (rad/s) from the in-phase components (n x 2)."""

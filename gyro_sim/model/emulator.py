@@ -65,6 +65,47 @@ def _advance_demodulated(model, x, tau0, tau1, seg, c, k_last, h, ring, z, steps
     return k1
 
 
+@jit
+def _outputs(alpha, beta, zeta, z_beta, z_alpha, g1, g2, contact, radius, rate_range, out):
+    """
+    Sensor outputs of tilts and amplitudes into ``out[:9]``; return the fault code.
+
+    ``out``: rate 1, rate 2 (rad/s), in-phase 1, 2, quadrature 1, 2 (rad), alpha, beta (rad),
+    z (m). Axis 1 reads ``Z_beta`` through gain ``g1``, axis 2 ``Z_alpha`` through ``g2``
+    (:func:`electronics.project`). Faults: 1 contact (the rim at the gap: tilts and bounce
+    saturate there), 2 over range (rates clipped to ``rate_range``), 3 both.
+    """
+    p1 = electronics.project(z_beta, g1)
+    p2 = electronics.project(z_alpha, g2)
+    r1, r2 = p1.real / abs(g1), p2.real / abs(g2)
+    faults = 0
+    rim = math.hypot(alpha, beta)
+    if abs(zeta) + rim >= contact:
+        faults += 1
+        scale = max(contact - abs(zeta), 0.0) / rim if rim > 0 else 0.0
+        alpha, beta = alpha * min(scale, 1.0), beta * min(scale, 1.0)
+        zeta = math.copysign(min(abs(zeta), contact), zeta)
+    if max(abs(r1), abs(r2)) > rate_range:
+        faults += 2
+        r1 = min(max(r1, -rate_range), rate_range)
+        r2 = min(max(r2, -rate_range), rate_range)
+    out[0], out[1], out[2], out[3], out[4] = r1, r2, p1.real, p2.real, p1.imag
+    out[5], out[6], out[7], out[8] = p2.imag, alpha, beta, zeta * radius
+    return faults
+
+
+@jit
+def _slow_outputs(c, s, seg, tilts, g1, g2, contact, radius, rate_range, out):
+    """:func:`_outputs` of slow state ``s``, its tilts reconstructed at the segment's start."""
+    slow.tilt_signals(c, s, seg[0], seg, tilts)
+    return _outputs(tilts[0], tilts[2], s[4], complex(s[2], s[3]), complex(s[0], s[1]), g1, g2,
+                    contact, radius, rate_range, out)
+
+
+#: Fault names by :func:`_outputs`'s code.
+FAULTS = ((), ('contact',), ('over range',), ('contact', 'over range'))
+
+
 class Reading(NamedTuple):
     """One sensor sample (SI); the arrays are read-only views of one buffer."""
 
@@ -97,6 +138,7 @@ class Emulator:
         self._c = config.coeffs
         self._x0 = np.zeros(6) if initial is None else self._sc.state_from_si(initial)
         self._contact = config.device.gap / config.device.radius
+        self._radius = config.device.radius
         if model == 'slow':
             self._slow = slow.SlowStepper(config)
         # Per-sample arithmetic on Python floats (the same IEEE operations as numpy's, without
@@ -160,32 +202,17 @@ class Emulator:
 
     def _reading(self, t: float, w: list[float], f: list[float]) -> Reading:
         x = self._x
+        g1, g2 = self.gains.g1, self.gains.g2
+        values = np.empty(12)
         if self.model == 'slow':
             # quasi-static tilts from the slope of the interval just integrated (causal)
             seg = linear_segment(self._sc, t - self._t0, w, self._slopes[0], f, self._slopes[1])
-            slow.tilt_signals(self._c, x, seg[0], seg, self._tilts)
-            alpha, beta, zeta = self._tilts[0], self._tilts[2], x[4]
-            z_alpha, z_beta = complex(x[0], x[1]), complex(x[2], x[3])
+            faults = _slow_outputs(self._c, x, seg, self._tilts, g1, g2, self._contact,
+                                   self._radius, self.rate_range, values)
         else:
-            alpha, beta, zeta = x[0], x[2], x[4]
-            z_alpha, z_beta = self._z
-        # Gains.project and Gains.rates on scalars (the array forms cost more than the model)
-        g1, g2 = self.gains.g1, self.gains.g2
-        p1 = z_beta * g1.conjugate() / abs(g1)
-        p2 = z_alpha * g2.conjugate() / abs(g2)
-        rate = [p1.real / abs(g1), p2.real / abs(g2)]
-        faults = []
-        rim = math.hypot(alpha, beta)
-        if abs(zeta) + rim >= self._contact:
-            faults.append('contact')
-            scale = max(self._contact - abs(zeta), 0.0) / rim if rim > 0 else 0.0
-            alpha, beta = alpha * min(scale, 1.0), beta * min(scale, 1.0)
-            zeta = math.copysign(min(abs(zeta), self._contact), zeta)
-        if max(abs(rate[0]), abs(rate[1])) > self.rate_range:
-            faults.append('over range')
-            rate = [min(max(r, -self.rate_range), self.rate_range) for r in rate]
-        values = np.array([*rate, p1.real, p2.real, p1.imag, p2.imag, alpha, beta,
-                           zeta * self.config.device.radius, *w])
+            faults = _outputs(x[0], x[2], x[4], self._z[1], self._z[0], g1, g2, self._contact,
+                              self._radius, self.rate_range, values)
+        values[9:12] = w
         values.flags.writeable = False
         return Reading(t=t, rate=values[0:2], in_phase=values[2:4], quadrature=values[4:6],
-                       tilt=values[6:9], true_rate=values[9:12], faults=tuple(faults))
+                       tilt=values[6:9], true_rate=values[9:12], faults=FAULTS[faults])

@@ -49,7 +49,7 @@ def demodulate(theta: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 @jit
 def project(z, g):
-    """Amplitude ``z`` in the frame of gain ``g``: ``z conj(g) / |g|`` (in-phase + i quadrature)."""
+    """Amplitude ``z`` in the frame of gain ``g``: ``z conj(g) / |g|``, in-phase + i quadrature."""
     return z * g.conjugate() / abs(g)
 
 

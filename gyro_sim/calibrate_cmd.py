@@ -12,6 +12,7 @@ import argparse
 import cmath
 import math
 
+from gyro_sim import cli
 from gyro_sim.model import electronics, slow
 from gyro_sim.model.params import Config, load_config
 
@@ -25,9 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     :param parser: the subcommand's parser
     """
-    parser.add_argument('--config', default='default', metavar='CFG',
-                        help='device configuration: a YAML file or the name of a shipped one '
-                             '(default: %(default)s)')
+    cli.add_config_argument(parser)
 
 
 def _gain_cells(gain: complex, reference: complex | None) -> str:

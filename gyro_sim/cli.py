@@ -36,6 +36,13 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+def add_config_argument(parser: argparse.ArgumentParser, default: str = 'default') -> None:
+    """Add the ``--config`` option of the commands that take a device configuration."""
+    parser.add_argument('--config', default=default, metavar='CFG',
+                        help='device configuration: a YAML file or the name of a shipped one '
+                             '(default: %(default)s)')
+
+
 def _requested_command(argv: Sequence[str]) -> str | None:
     # The top-level options take no value, so the first other word names the subcommand.
     for word in argv:

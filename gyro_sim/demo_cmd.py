@@ -27,7 +27,7 @@ import time
 
 import yaml
 
-from gyro_sim import cli
+from gyro_sim import cli, plotting
 from gyro_sim.bag import offline, play
 from gyro_sim.bag.reader import BagReader
 from gyro_sim.bag.series import OutputSeries, read_outputs
@@ -175,9 +175,7 @@ def write_steps_csv(path: Path, rows: list[StepRow]) -> None:
 
 
 def _plot(path: Path, series: OutputSeries) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = plotting.pyplot()
 
     t_ms = series.t * 1e3
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
@@ -217,11 +215,7 @@ def run(args: argparse.Namespace) -> int:
     if not bag.is_file():
         raise GyroSimError(f'{bag}: no such file')
     if not args.no_plot:
-        try:
-            import matplotlib  # noqa: F401
-        except ImportError:
-            raise GyroSimError('the plot needs matplotlib: pip install matplotlib (the plot '
-                               'extra), or pass --no-plot') from None
+        plotting.require_matplotlib('gyro-sim demo', ', or pass --no-plot')
     out_dir = args.out_dir
     out_dir.mkdir(parents=True, exist_ok=True)
     recording = out_dir / 'demo_run.mcap'

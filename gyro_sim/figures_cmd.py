@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gyro_sim import cli, plotting
 from gyro_sim.errors import GyroSimError
 from gyro_sim.model import simulate
 from gyro_sim.model.params import load_config
@@ -64,7 +65,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='folder for the PNG files and captions.md (default: docs/figures)')
     parser.add_argument('--scenarios', type=Path, default=REPO_ROOT / 'test' / 'scenarios',
                         help='folder of the section VI scenario files')
-    parser.add_argument('--config', default='kanso2004', help='configuration (default: kanso2004)')
+    cli.add_config_argument(parser, 'kanso2004')
     parser.add_argument('--only', nargs='+', metavar='NAME', choices=[f.name for f in FIGURES],
                         help='make only these figures')
 
@@ -79,9 +80,7 @@ def _envelope_error(full: simulate.Run, slow: simulate.Run) -> tuple[float, floa
 
 def _plot(path: Path, figure: Figure, full: simulate.Run, slow: simulate.Run,
           slow_enabled: bool) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = plotting.pyplot()
 
     fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True, constrained_layout=True)
     t_ms = full.t * 1e3
@@ -109,11 +108,7 @@ def _plot(path: Path, figure: Figure, full: simulate.Run, slow: simulate.Run,
 
 def run(args: argparse.Namespace) -> int:
     """Make the figures and their captions; return the exit status."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise GyroSimError('figures need matplotlib: pip install matplotlib (the plot extra)') \
-            from None
+    plotting.require_matplotlib('gyro-sim figures')
     if not args.scenarios.is_dir():
         raise GyroSimError(f'{args.scenarios}: no such folder of scenario files')
     args.out.mkdir(parents=True, exist_ok=True)

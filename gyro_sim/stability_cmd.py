@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from gyro_sim import cli, plotting
 from gyro_sim.errors import GyroSimError
 from gyro_sim.model import stability
 from gyro_sim.model.params import Config, load_config, STANDARD_GRAVITY
@@ -38,9 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     :param parser: the subcommand's parser
     """
-    parser.add_argument('--config', default='default', metavar='CFG',
-                        help='device configuration: a YAML file or the name of a shipped one '
-                             '(default: %(default)s)')
+    cli.add_config_argument(parser)
     parser.add_argument('--out', type=Path, default=REPO_ROOT / 'docs' / 'figures',
                         help='folder for stability_drive.png and stability_bounce.png '
                              '(default: docs/figures)')
@@ -122,9 +121,7 @@ def agreement_lines(config: Config, model: str) -> list[str]:
 
 
 def _plot_drive(path: Path, config: Config, result: stability.DriveMap) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = plotting.pyplot()
 
     det = 100 * result.detunings
     phi = result.amplitudes
@@ -160,9 +157,7 @@ def _plot_drive(path: Path, config: Config, result: stability.DriveMap) -> None:
 
 
 def _plot_bounce(path: Path, config: Config, result: stability.BounceMap) -> None:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    plt = plotting.pyplot()
 
     c = config.coeffs
     z_um = result.amplitudes * 1e6
@@ -206,11 +201,7 @@ def run(args: argparse.Namespace) -> int:
     :param args: the parsed command line
     :returns: 0
     """
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise GyroSimError('stability maps need matplotlib: pip install matplotlib (the plot '
-                           'extra)') from None
+    plotting.require_matplotlib('gyro-sim stability')
     config = load_config(args.config)
     if config.drive.amplitude <= 0:
         raise GyroSimError(f'{config.source}: the drive is off; the maps are about the drive')

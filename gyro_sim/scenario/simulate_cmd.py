@@ -23,6 +23,7 @@ import time
 
 import numpy as np
 
+from gyro_sim import cli
 from gyro_sim.errors import GyroSimError
 from gyro_sim.model import electronics, simulate, slow
 from gyro_sim.model.params import Config, load_config
@@ -48,9 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     """
     parser.add_argument('scenario', metavar='SCENARIO',
                         help='scenario YAML file, or builtin:default')
-    parser.add_argument('--config', default='default', metavar='CFG',
-                        help='device configuration: a YAML file or the name of a shipped one '
-                             '(default: %(default)s)')
+    cli.add_config_argument(parser)
     parser.add_argument('--model', choices=simulate.MODELS, default='slow',
                         help='fidelity level (default: %(default)s)')
     parser.add_argument('--out', type=Path, metavar='FILE',

@@ -124,8 +124,8 @@ class _Node:
         for line in self.process.stdout:
             self.lines.put(line.rstrip())
 
-    def wait_for(self, text: str, timeout: float) -> list[str]:
-        """Return the lines up to the first one containing ``text``."""
+    def wait_for(self, text: str, timeout: float) -> None:
+        """Wait for a line containing ``text``; raise with the output seen if none comes."""
         seen, deadline = [], time.monotonic() + timeout
         while time.monotonic() < deadline:
             try:
@@ -136,7 +136,7 @@ class _Node:
                 continue
             seen.append(line)
             if text in line:
-                return seen
+                return
         log = '\n'.join(seen[-20:])
         raise GyroSimError(f'gyro_node did not log {text!r} within {timeout:g} s'
                            + (f'; its output:\n{log}' if log else ''))

@@ -10,11 +10,10 @@ is computed, not loaded: the on-disk set-up cache points at an empty folder for 
 import os
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
-from table import Row
+from table import empty_setup_cache, Row
 
 from gyro_sim.model import electronics, ensemble, slow
 from gyro_sim.model.emulator import Emulator
@@ -64,16 +63,8 @@ def _setup_one_blas_thread():
 
 def rows() -> list[Row]:
     """Return the ensemble rows: per-device cost of the batch vs N, and of single runs."""
-    saved = os.environ.get('GYRO_SIM_CACHE_DIR')
-    with tempfile.TemporaryDirectory() as empty:
-        os.environ['GYRO_SIM_CACHE_DIR'] = empty  # the child below inherits it
-        try:
-            return _rows()
-        finally:
-            if saved is None:
-                del os.environ['GYRO_SIM_CACHE_DIR']
-            else:
-                os.environ['GYRO_SIM_CACHE_DIR'] = saved
+    with empty_setup_cache():  # the child below inherits it
+        return _rows()
 
 
 def _rows() -> list[Row]:

@@ -1,7 +1,10 @@
 """Rows of the benchmark table, their Markdown form, and the timing rule every bench uses."""
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
+import os
+import tempfile
 import time
 
 
@@ -34,6 +37,26 @@ def best_time(func: Callable[[], object], repeat: int = 3) -> float:
         func()
         times.append(time.perf_counter() - start)
     return min(times)
+
+
+@contextmanager
+def empty_setup_cache() -> Iterator[str]:
+    """
+    Run the block with an empty ``GYRO_SIM_CACHE_DIR`` (children and workers inherit it).
+
+    So that a bench measures the set-ups it prices, not what an earlier bench run left in
+    the user's cache.
+    """
+    saved = os.environ.get('GYRO_SIM_CACHE_DIR')
+    with tempfile.TemporaryDirectory() as empty:
+        os.environ['GYRO_SIM_CACHE_DIR'] = empty
+        try:
+            yield empty
+        finally:
+            if saved is None:
+                del os.environ['GYRO_SIM_CACHE_DIR']
+            else:
+                os.environ['GYRO_SIM_CACHE_DIR'] = saved
 
 
 def markdown(rows: list[Row]) -> str:

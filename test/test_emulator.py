@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from gyro_sim.model import electronics, emulator, simulate
+from gyro_sim.model import coeffs, electronics, emulator, simulate
 from gyro_sim.model.inputs import Inputs, Table
 from gyro_sim.model.params import STANDARD_GRAVITY
 from gyro_sim.resources import load_config
@@ -94,3 +94,11 @@ def test_full_demodulation_does_not_depend_on_how_the_inputs_are_split():
         if k > 1:
             assert np.allclose(a.rate, b.rate, rtol=1e-9, atol=1e-12), k
             assert np.allclose(a.quadrature, b.quadrature, rtol=1e-9, atol=1e-12), k
+
+
+def test_the_packed_groups_unpack_to_the_same_coeffs():
+    # the noisy kernel takes the Coeffs as an array: every field, in order, must come back
+    c = load_config('fabricated').coeffs
+    assert coeffs.unpack(np.array(c, dtype=float)) == c
+    count = np.arange(coeffs.SIZE, dtype=float) + 1.0  # no field left at its default
+    assert coeffs.unpack(count) == coeffs.Coeffs(*count)

@@ -47,6 +47,23 @@ class Coeffs(NamedTuple):
     d3: float = 0.0
 
 
+#: Length of a packed :class:`Coeffs` (``np.array(c)``, the fields in order).
+SIZE = len(Coeffs._fields)
+
+
+@jit(inline=True)
+def unpack(buf) -> Coeffs:
+    """
+    Return the :class:`Coeffs` packed in ``buf[:SIZE]`` (``np.array(c)``).
+
+    A kernel called once per input takes the groups as one array: as a NamedTuple of 24
+    floats they cost about 2 us of numba's dispatch, more than the call's arithmetic.
+    """
+    return Coeffs(buf[0], buf[1], buf[2], buf[3], buf[4], buf[5], buf[6], buf[7], buf[8], buf[9],
+                  buf[10], buf[11], buf[12], buf[13], buf[14], buf[15], buf[16], buf[17], buf[18],
+                  buf[19], buf[20], buf[21], buf[22], buf[23])
+
+
 @jit
 def tilt_cubic_stiffness(c: Coeffs) -> float:
     """``c3``: cubic tilt stiffness of torsion and springs."""

@@ -20,7 +20,16 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gyro_sim.model import electronics, integrate, noise, readout_chain, rng, slow, temperature
+from gyro_sim.model import (
+    coeffs,
+    electronics,
+    integrate,
+    noise,
+    readout_chain,
+    rng,
+    slow,
+    temperature,
+)
 from gyro_sim.model.inputs import linear_segment, TAU0
 from gyro_sim.model.jit import jit
 from gyro_sim.model.params import Config
@@ -35,11 +44,47 @@ TILT = 6          # alpha, beta (rad), z (m)
 TRUE_RATE = 9     # the input rate (rad/s), 3
 READING_SIZE = 12
 
+# Layout of the packed part (Emulator._packed), what the noisy slow kernel reads of the part at
+# its temperature, in one argument: these scalars, then the fields of :func:`part_views`.
+S_MU_Z = 0        # bounce damping (dimensionless)
+S_MAX_STEP = 1    # the slow flow's largest step (tau)
+S_W_T = 2         # w_t (rad/s): tau per second
+S_CONTACT = 3     # gap / radius
+S_RADIUS = 4      # m
+S_RANGE = 5       # rate range (rad/s)
+S_LSB = 6         # resolution (rad/s; 0: none)
+S_FLICKER = 7     # bias-instability processes per axis
+S_ORDER = 8       # readout filter order (0: none)
+S_NOISY = 9       # 1 when white noise enters the chain
+S_SIZE = 10
+
+
+@jit(inline=True)
+def part_views(buf):
+    """
+    Return ``(scalars, c, l0, l3, k, b, nl, readout, noise)`` of a packed part (``S_*``).
+
+    The scalars, the :class:`~gyro_sim.model.coeffs.Coeffs`, the slow flow's matrices, the
+    packed readout (:mod:`~gyro_sim.model.electronics`) and the packed noise
+    (:func:`noise.noise_views`' buffer): views, but the Coeffs.
+    """
+    o1 = S_SIZE
+    o2 = o1 + coeffs.SIZE
+    o3 = o2 + 16
+    o4 = o3 + 16
+    o5 = o4 + 12
+    o6 = o5 + 8
+    o7 = o6 + slow.NL_SIZE
+    o8 = o7 + electronics.R_SIZE
+    return (buf[:o1], coeffs.unpack(buf[o1:o2]), buf[o2:o3].reshape((4, 4)),
+            buf[o3:o4].reshape((4, 4)), buf[o4:o5].reshape((4, 3)), buf[o5:o6].reshape((4, 2)),
+            buf[o6:o7], buf[o7:o8], buf[o8:])
+
 
 @jit
 def _advance_demodulated(model, x, tau0, tau1, seg, c, k_last, h, ring, z, steps_per_period,
                          rk_a, rk_b, rk_c, noise_p, kick_chol, pickoff_std, scratch, chain_on,
-                         readout, period_s, noisy, order, chain):
+                         readout, period_s, noisy, views):
     """
     Integrate ``x`` to ``tau1``, demodulating alpha and beta at each grid point ``k h``.
 
@@ -56,7 +101,6 @@ def _advance_demodulated(model, x, tau0, tau1, seg, c, k_last, h, ring, z, steps
     k1 = int(math.floor(tau1 / h + 1e-9))
     tau = tau0
     seed = int(noise_p[noise.P_SEED])
-    views = readout_chain.chain_views(chain, order)
     for point in range(k_last + 1, k1 + 1):
         # the last point may lie up to 1e-9 h past tau1 (the tolerance above): taken at tau1
         target = min(point * h, tau1)
@@ -128,7 +172,7 @@ def _slow_outputs(c, s, seg, tilts, readout, contact, radius, rate_range, out):
                     readout, contact, radius, rate_range, out)
 
 
-@jit
+@jit(inline=True)
 def _chain_read(z_beta, z_alpha, readout, h, seed, index, sub, noisy, views, z):
     """Step the readout chain (:func:`readout_chain.step`) to the readings of amplitudes."""
     r1, r2, p1, p2 = electronics.read(z_beta, z_alpha, readout)
@@ -137,21 +181,21 @@ def _chain_read(z_beta, z_alpha, readout, h, seed, index, sub, noisy, views, z):
     readout_chain.step(u1, h, seed, index, sub, noisy, views, z)
 
 
-@jit
+@jit(inline=True)
 def _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, mu_z, max_step, cache, mats, vecs, p,
                    diffusion, stationary, noise_mats, z, w_t, index, chain_on, readout, noisy,
-                   order, chain):
+                   views):
     """
     Advance the slow flow over one interval with its noise, step by step (slow.advance).
 
     After each internal step the Brownian increment (:func:`noise.slow_brownian`) and, with
     ``chain_on``, a step of the readout chain on the amplitudes reached: the chain sees the
     rotor at the flow's own pace (at most 8 drive periods), whatever the input rate.
+    ``views``: the chain (:func:`readout_chain.chain_views`).
     """
     n_steps = max(1, int(math.ceil((tau1 - tau0) / max_step - 1e-9)))
     h = (tau1 - tau0) / n_steps
     seed = int(p[noise.P_SEED])
-    views = readout_chain.chain_views(chain, order)
     for j in range(n_steps):
         # the steps of slow.advance, one at a time: the same arithmetic
         slow.lawson_steps(x, tau0 + j * h, h, 1, seg, l0, l3, k, b, nl, mu_z, cache, mats,
@@ -166,30 +210,33 @@ def _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, mu_z, max_step, cache, 
 
 
 @jit
-def _slow_noisy_update(x, tau0, tau1, seg, seg_now, l0, l3, k, b, nl, mu_z, max_step, cache,
-                       mats, vecs, noise_buf, n_flicker, bias, noise_mats, z, c, readout, w_t,
-                       index, dt, chain_on, noisy, order, chain, tilts, contact, radius,
-                       rate_range, resolution, out):
+def _slow_noisy_update(part, x, tau0, tau1, seg, cache, mats, vecs, bias, noise_mats, z, chain,
+                       tilts, index, dt, out):
     """
     Run one input of the noisy slow model in one call (the calls cost more than the work).
 
-    :func:`_slow_interval`, the bias processes, the tilts at ``seg_now``'s start and
-    :func:`_chain_finish`: the steps the emulator would otherwise take one call each.
+    :func:`_slow_interval`, the bias processes, the tilts at the interval's end and
+    :func:`_chain_finish`: the steps the emulator would otherwise take one call each. The
+    part's constants come packed (``part``: :func:`part_views`): numba's dispatch costs
+    about 0.1 us an argument, 2 us for a NamedTuple of floats.
     """
+    sc, c, l0, l3, k, b, nl, readout, noise_buf = part_views(part)
+    n_flicker = int(sc[S_FLICKER])
+    noisy = sc[S_NOISY] != 0.0
     p, diffusion, stationary, flicker_tau, flicker_sigma = noise.noise_views(noise_buf,
                                                                              n_flicker)
-    _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, mu_z, max_step, cache, mats, vecs, p,
-                   diffusion, stationary, noise_mats, z, w_t, index, chain_on, readout, noisy,
-                   order, chain)
+    views = readout_chain.chain_views(chain, int(sc[S_ORDER]))
+    _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, sc[S_MU_Z], sc[S_MAX_STEP], cache,
+                   mats, vecs, p, diffusion, stationary, noise_mats, z, sc[S_W_T], index, True,
+                   readout, noisy, views)
     noise.advance_bias(bias, dt, p, flicker_tau, flicker_sigma, index, z)
-    slow.tilt_signals(c, x, seg_now[TAU0], seg_now, tilts)
-    y = _filtered(readout_chain.chain_views(chain, order), noisy, dt, int(p[noise.P_SEED]),
-                  index, z)
-    return _chain_finish(tilts[0], tilts[2], x[4], y, bias, n_flicker, contact, radius,
-                         rate_range, resolution, out)
+    slow.tilt_signals(c, x, tau1, seg, tilts)
+    y = _filtered(views, noisy, dt, int(p[noise.P_SEED]), index, z)
+    return _chain_finish(tilts[0], tilts[2], x[4], y, bias, n_flicker, sc[S_CONTACT],
+                         sc[S_RADIUS], sc[S_RANGE], sc[S_LSB], out)
 
 
-@jit
+@jit(inline=True)
 def _filtered(views, noisy, dt, seed, index, z):
     """
     Return the chain's readings at an input ``dt`` s after the last (interval ``index``).
@@ -204,7 +251,7 @@ def _filtered(views, noisy, dt, seed, index, z):
     return y
 
 
-@jit
+@jit(inline=True)
 def _chain_finish(alpha, beta, zeta, y, bias, n_flicker, contact, radius, rate_range,
                   resolution, out):
     """
@@ -306,7 +353,8 @@ class Emulator:
                                2 * (self._noise.flicker_sigma.size + 1)))
         # the kernels' chain arguments when there is no chain: an empty one of the same types
         empty = readout_chain.new_chain(config.mechanics(), np.zeros((6, 6)))
-        self._no_chain = (False, 0, empty.buf)
+        self._no_chain = (False, empty.views)
+        self._packed = self._pack()
 
     def _new_chain(self) -> readout_chain.Chain | None:
         """Return the readout chain, None when it would change nothing (no filter or noise)."""
@@ -327,7 +375,25 @@ class Emulator:
         return readout_chain.new_chain(config, psd)
 
     def _chain_args(self) -> tuple:
-        return bool(self._noise.packed[noise.P_WHITE]), self._chain.order, self._chain.buf
+        return bool(self._noise.packed[noise.P_WHITE]), self._chain.views
+
+    def _pack(self) -> np.ndarray | None:
+        """Return the part at its temperature as :func:`part_views` reads it (slow model)."""
+        if self.model != 'slow':
+            return None
+        flow = self._slow.flow
+        scalars = np.zeros(S_SIZE)
+        scalars[S_MU_Z], scalars[S_MAX_STEP], scalars[S_W_T] = \
+            self._c.mu_z, self._slow.max_step, self._sc.w_t
+        scalars[S_CONTACT], scalars[S_RADIUS], scalars[S_RANGE] = \
+            self._contact, self._radius, self.rate_range
+        scalars[S_LSB] = self.config.readout.resolution
+        scalars[S_FLICKER] = self._noise.flicker_sigma.size
+        scalars[S_ORDER] = 0 if self._chain is None else self._chain.order
+        scalars[S_NOISY] = self._noise.packed[noise.P_WHITE]
+        return np.concatenate([scalars, np.array(self._c, dtype=float), flow.l0.ravel(),
+                               flow.l3.ravel(), flow.k.ravel(), flow.b.ravel(), flow.nl,
+                               self._readout, self._noise_buf])
 
     def _readout_matrix(self) -> np.ndarray:
         """Return the readout's linear part: (rates, amplitudes) per amplitude component."""
@@ -432,17 +498,12 @@ class Emulator:
     def _slow_noisy(self, seg: np.ndarray, t: float, w: list[float], f: list[float],
                     dt: float) -> Reading:
         """:meth:`update` of the slow model with a readout chain, in one kernel call."""
-        st, flow, ch = self._slow, self._slow.flow, self._chain
+        st = self._slow
         values = np.empty(READING_SIZE)
-        seg_now = linear_segment(self._sc, t - self._t0, w, self._slopes[0], f, self._slopes[1])
         faults = _slow_noisy_update(
-            self._x, seg[TAU0], self._sc.w_t * (t - self._t0), seg, seg_now, flow.l0, flow.l3,
-            flow.k, flow.b, flow.nl, self._c.mu_z, st.max_step, st._cache, st._mats, st._vecs,
-            self._noise_buf, self._noise.flicker_sigma.size, self._bias, self._scratch,
-            self._z, self._c, self._readout, self._sc.w_t, self._index, dt, True,
-            bool(self._noise.packed[noise.P_WHITE]), ch.order, ch.buf, self._tilts,
-            self._contact, self._radius, self.rate_range, self.config.readout.resolution,
-            values)
+            self._packed, self._x, seg[TAU0], self._sc.w_t * (t - self._t0), seg, st._cache,
+            st._mats, st._vecs, self._bias, self._scratch, self._z, self._chain.buf,
+            self._tilts, self._index, dt, values)
         return self._finish(t, w, values, faults)
 
     def _finish(self, t: float, w: list[float], values: np.ndarray, faults: int) -> Reading:
@@ -483,6 +544,7 @@ class Emulator:
         self._noise = noise.noise_model(self._part, self._slow.flow.l0
                                         if self.model == 'slow' else None)
         self._noise_buf = self._noise.buf
+        self._packed = self._pack()
         self._variances = {}
 
     def _through_chain(self, alpha: float, beta: float, zeta: float, z_beta: complex,

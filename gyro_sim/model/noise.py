@@ -143,7 +143,7 @@ class NoiseModel:
                     or p[P_PICKOFF] or self.flicker_sigma.size)
 
 
-@jit
+@jit(inline=True)
 def noise_views(buf, n_flicker):
     """Return ``(packed, diffusion, stationary, flicker_tau, flicker_sigma)`` of ``buf``."""
     o = P_SIZE
@@ -200,7 +200,7 @@ def initial_bias(model: NoiseModel) -> np.ndarray:
     return state
 
 
-@jit
+@jit(inline=True)
 def advance_bias(state, dt, p, flicker_tau, flicker_sigma, index, z):
     """
     Step the bias processes exactly over ``dt`` (s): Gauss-Markov and random walk.
@@ -225,7 +225,7 @@ def advance_bias(state, dt, p, flicker_tau, flicker_sigma, index, z):
         state[B_RRW + 1] += step * z[1]
 
 
-@jit
+@jit(inline=True)
 def bias_sum(state, axis, n):
     """Return the rate bias of sensed ``axis`` (rad/s): turn-on, walk, bias instability."""
     total = state[B_TURN_ON + axis] + state[B_RRW + axis]
@@ -234,7 +234,7 @@ def bias_sum(state, axis, n):
     return total
 
 
-@jit
+@jit(inline=True)
 def cholesky(a, out):
     """Cholesky factor (lower) of a symmetric n x n ``a``; a non-positive pivot gives 0 there."""
     size = a.shape[0]
@@ -255,7 +255,7 @@ def cholesky(a, out):
             out[i, j] = acc / out[j, j]
 
 
-@jit
+@jit(inline=True)
 def slow_brownian(x, e, h, p, diffusion, stationary, wb2, mu_z, index, sub, mats, z):
     """
     Add the Brownian part of one step (``h`` in tau, step ``sub`` of interval ``index``).
@@ -290,7 +290,7 @@ def slow_brownian(x, e, h, p, diffusion, stationary, wb2, mu_z, index, sub, mats
         _bounce_brownian(x, h, p[P_BOUNCE], wb2, mu_z, seed, index, sub, z)
 
 
-@jit
+@jit(inline=True)
 def _bounce_brownian(x, h, psd, wb2, mu_z, seed, index, sub, z):
     """Exact Brownian increment of ``zeta'' + mu_z zeta' + wb2 zeta = F`` over ``h``."""
     g = 0.5 * mu_z

@@ -75,7 +75,7 @@ def noise_bandwidth(config: Config) -> float | None:
     return r.bandwidth_hz * x / math.sin(x)
 
 
-@jit
+@jit(inline=True)
 def chain_views(buf, n):
     """
     Return the chain's arrays: views into its one buffer ``buf``, for filter order ``n``.
@@ -97,7 +97,7 @@ def chain_views(buf, n):
             buf[o14:o15].reshape((3, n + 2, n + 2)))
 
 
-@jit
+@jit(inline=True)
 def _offsets(n):
     """Return the ends of :func:`chain_views`' fields in the buffer, for filter order ``n``."""
     k = CACHE_SIZE
@@ -196,7 +196,7 @@ def _discretization(a, b, sigma, h, cache_h, cache, cursor, scratch):
     return row
 
 
-@jit
+@jit(inline=True)
 def step(u1, h, seed, index, sub, noisy, views, z):
     """
     Run the chain over one step of ``h`` s (step ``sub`` of interval ``index``) to ``u1``.

@@ -351,7 +351,7 @@ def _rates(seg, t, out):
         out[axis] = om_at(seg, t, axis)
 
 
-@jit
+@jit(inline=True)
 def _exponentials(l0, h, cache, mats):
     """
     ``(exp(L0 h/2), exp(L0 h))`` from ``cache``, computed into it on a miss.

@@ -1,16 +1,18 @@
 """
-Model rows: slow against full, cost growth, real-time factors of the stepping APIs.
+Model rows: slow against full, cost growth, real-time factors, the cost of the noise.
 
 Times are the shortest of a few repetitions (a shared machine only ever slows a run down);
 every compiled function is called once before it is timed, so no row includes compilation.
 """
 
+from dataclasses import replace
 import json
 import math
 import os
 from pathlib import Path
 import subprocess
 import sys
+import time
 
 import numpy as np
 from table import best_time, Row, target_row
@@ -18,7 +20,7 @@ from table import best_time, Row, target_row
 from gyro_sim.model import ensemble, integrate, simulate, slow, temperature
 from gyro_sim.model.emulator import Emulator
 from gyro_sim.model.inputs import Inputs
-from gyro_sim.model.params import Config, config_from_dict
+from gyro_sim.model.params import Config, config_from_dict, Noise, ReadoutChain
 from gyro_sim.resources import load_config
 from gyro_sim.scenario import load_scenario
 
@@ -332,6 +334,46 @@ def temperature_move() -> list[Row]:
                 f'{built / moved:.0f} x flow_at')]
 
 
+#: Alternated runs of each part in the noise-cost rows, and inputs per run.
+NOISE_REPEAT = 8
+NOISE_INPUTS = 1000
+
+
+def _cpu_per_input(config, t, w, f) -> float:
+    """CPU seconds per ``Emulator.update`` of a fresh emulator of ``config`` over the samples."""
+    emulator = Emulator(config, 'slow')
+    start = time.process_time()
+    for sample in zip(t, w, f):
+        emulator.update(*sample)
+    return (time.process_time() - start) / len(t)
+
+
+def noise_cost() -> list[Row]:
+    """
+    CPU per input of the slow model, the fabricated part noiseless and with its noise on.
+
+    Issue 14's target: every noise term and the 100 Hz filter (config/fabricated.yaml) within
+    25 % of the same part without noise, readout filter or LSB. Runs of the two alternate
+    (``NOISE_REPEAT`` each, the best kept), so that a drift of the machine hits both.
+    """
+    noisy = load_config('fabricated')
+    quiet = replace(noisy, noise=Noise(), readout=ReadoutChain())
+    t, w, f = _input_samples(NOISE_INPUTS / INPUT_RATE)
+    costs = {}
+    for config in (quiet, noisy):
+        Emulator(config, 'slow').run(t[:3], w[:3], f[:3])  # kernels compiled, set-up cached
+    for _ in range(NOISE_REPEAT):
+        for name, config in (('quiet', quiet), ('noisy', noisy)):
+            costs[name] = min(costs.get(name, math.inf), _cpu_per_input(config, t, w, f))
+    section = 'noise (issue 14), slow model, 1 kHz input'
+    return [Row(section, 'fabricated part without noise, filter or LSB: CPU per input',
+                f'{costs["quiet"] * 1e6:.3g} us'),
+            Row(section, 'with every noise term, the 100 Hz filter and the LSB',
+                f'{costs["noisy"] * 1e6:.3g} us'),
+            target_row(section, 'noisy over noiseless (CPU per input)',
+                       costs['noisy'] / costs['quiet'], 'x', 1.25, higher_is_better=False)]
+
+
 def rows() -> list[Row]:
     """Return every model row."""
-    return slow_vs_full() + cost_growth() + real_time() + temperature_move()
+    return slow_vs_full() + cost_growth() + real_time() + noise_cost() + temperature_move()

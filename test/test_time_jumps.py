@@ -14,6 +14,7 @@ import pytest
 
 from gyro_sim import cli
 from gyro_sim.bag import topics
+from gyro_sim.model import noise
 from gyro_sim.resources import load_config
 from gyro_sim.ros import conversions, processor, recording
 
@@ -163,3 +164,21 @@ def test_a_gap_too_long_to_integrate_restarts_even_without_reset_on_gap(config):
     assert node.time_jumps == 1 and step.gap_s is None
     within = node.process('imu', _imu(far + processor.MAX_INTEGRATED_GAP_NS, 1), 0)
     assert within.jump_s is None and within.gap_s == pytest.approx(10.0)  # integrated
+
+
+def test_a_noisy_part_runs_again_with_new_noise_at_each_restart_and_replays_it():
+    # a restart is a new run of the part: another turn-on bias and other noise (the seed of
+    # the restart), the same again for another processor fed the same inputs
+    fabricated = load_config('fabricated')
+    runs = []
+    for _ in range(2):
+        node = _processor(fabricated)
+        runs.append([[_outputs(step) for step in _run(node, BASE_NS, 120)] for _ in range(3)])
+        assert node.time_jumps == 2
+    first, again = runs
+    assert first == again
+    assert first[1] != first[0] and first[2] != first[0] and first[2] != first[1]
+    fresh = _processor(fabricated.with_seed(noise.restart_seed(fabricated.noise.seed, 2)))
+    assert [_outputs(step) for step in _run(fresh, BASE_NS, 120)] == first[2]
+    assert noise.restart_seed(7, 0) == 7
+    assert len({noise.restart_seed(fabricated.noise.seed, k) for k in range(1000)}) == 1000

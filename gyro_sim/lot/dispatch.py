@@ -21,8 +21,7 @@ import pyarrow as pa
 
 from gyro_sim.lot.figures import figures_of, measure
 from gyro_sim.lot.spread import draw, Spread
-from gyro_sim.model.params import _DEVICE_KEYS as DEVICE_UNITS
-from gyro_sim.model.params import Config
+from gyro_sim.model.params import Config, DEVICE_UNITS
 
 #: Attempts Dask makes again for a batch whose task failed (its worker killed included).
 RETRIES = 3

@@ -339,6 +339,7 @@ class Emulator:
         self._noise_buf = self._noise.buf
         self._variances: dict[float, tuple[float, float]] = {}
         self._chain = self._new_chain()
+        self._bias = noise.initial_bias(self._noise)  # the bias processes' state
         # Per-sample arithmetic on Python floats (the same IEEE operations as numpy's, without
         # its per-call overhead, which would cost more than the slow model's step).
         self._last = None  # (t, w, f) of the previous sample, w and f as lists of floats
@@ -371,7 +372,6 @@ class Emulator:
             psd += config.noise.pickoff**2 * lin @ lin.T
         psd[0, 0] += config.noise.rate_white**2
         psd[1, 1] += config.noise.rate_white**2
-        self._bias = noise.initial_bias(self._noise)
         return readout_chain.new_chain(config, psd)
 
     def _chain_args(self) -> tuple:

@@ -105,6 +105,17 @@ def flicker_processes(band: tuple[float, float], b: float) -> tuple[np.ndarray, 
     return 1.0 / (2.0 * math.pi * corners), sigma
 
 
+def restart_seed(seed: int, restart: int) -> int:
+    """
+    Return the noise seed of a run's ``restart``-th restart (0: ``seed``), in [0, 2^63).
+
+    A restarted emulation (the rotor back at its initial state after a time jump) is a new
+    run of the part: another turn-on bias, other noise, the same again for the same seed and
+    restart (a replay reproduces them). An odd step modulo 2^63: no two restarts share one.
+    """
+    return (seed + restart * 0x9E3779B97F4A7C15) % 2**63
+
+
 # Fields of the packed noise parameters ``NoiseModel.packed`` the kernels read.
 P_SEED = 0
 P_BROWNIAN = 1    # 1 when the Brownian torques are on (slow amplitudes, full/cubic kicks)

@@ -27,7 +27,8 @@ from gyro_sim.model.coeffs import Coeffs, drive_stiffening, tilt_cubic_stiffness
 MAX_DRIVE_AMPLITUDE = 0.3
 STANDARD_GRAVITY = 9.80665
 
-_DEVICE_KEYS = {
+#: The device section's keys and their SI units.
+DEVICE_UNITS = {
     'mass': 'kg',
     'radius': 'm',
     'inertia_inplane': 'kg m^2',
@@ -409,7 +410,7 @@ def _number(section: dict, key: str, where: str, *, allow_none: bool = False) ->
 def _positive(section: dict, key: str, where: str) -> float:
     value = _number(section, key, where)
     if value <= 0:
-        raise ConfigError(f'{where}.{key}: must be > 0 ({_DEVICE_KEYS.get(key, "")}), '
+        raise ConfigError(f'{where}.{key}: must be > 0 ({DEVICE_UNITS.get(key, "")}), '
                           f'got {value!r}')
     return value
 
@@ -603,7 +604,7 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
         if not isinstance(data.get(section), dict):
             raise ConfigError(f'{section}: missing or not a mapping')
     dev, drv = data['device'], data['drive']
-    for where, section, known in (('device', dev, _DEVICE_KEYS), ('drive', drv, _DRIVE_KEYS)):
+    for where, section, known in (('device', dev, DEVICE_UNITS), ('drive', drv, _DRIVE_KEYS)):
         unknown = sorted(set(section) - set(known))
         if unknown:
             raise ConfigError(f'{where}.{unknown[0]}: unknown key (known: {", ".join(known)})')

@@ -24,6 +24,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from sensor_msgs.msg import Imu
 
+from gyro_sim.model import noise
 from gyro_sim.model.emulator import Emulator, FAULTS, Reading
 from gyro_sim.model.params import Config
 from gyro_sim.ros import conversions
@@ -82,9 +83,13 @@ class Processor:
 
         The emulator goes back to the initial state, the mounting forgets its differences,
         the output decimation starts afresh; ``time_jumps`` counts the restart. The counts
-        of inputs and rejections stay.
+        of inputs and rejections stay. A noisy part runs again with the seed of this restart
+        (:func:`noise.restart_seed`): a new turn-on bias and new noise, not the first run's.
         """
-        self.emulator = Emulator(self._config, self.params['model'],
+        config = self._config
+        if config.noise.any:
+            config = config.with_seed(noise.restart_seed(config.noise.seed, self.time_jumps + 1))
+        self.emulator = Emulator(config, self.params['model'],
                                  rate_range=self.params['rate_range'] or math.inf,
                                  initial=self._initial)
         self.mounting.reset_history()

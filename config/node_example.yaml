@@ -16,3 +16,5 @@ gyro_node:
     rate_range: 1000.0          # rad/s full scale; 0 = unlimited
     rate_stddev: 0.0            # rad/s; 0 = the model error budget (1 % of the rate read)
     record: ''                  # MCAP file to record inputs and outputs to; '' = off
+    # temperature_c (deg C) and noise_seed default to the configuration's temperature.initial_c
+    # and noise.seed; set them here to override (both read-only once the node runs)

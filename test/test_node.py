@@ -447,6 +447,7 @@ def test_over_range_is_a_fault_outputs_saturate_and_diagnostics_go_error(harness
     ('config_file:=no_such_config', 'config_file'),
     ('up_axis:=up', 'up_axis'),
     ('record:=/no/such/directory/run.mcap', 'record'),
+    ('noise_seed:=-1', 'noise_seed'),
 ])
 def test_a_bad_parameter_at_start_is_one_clear_error_and_a_nonzero_exit(ros_env, arg, name):
     result = subprocess.run(_node_command('-p', arg), env=ros_env, cwd=REPO_ROOT,

@@ -294,6 +294,23 @@ def test_the_imu_covariance_carries_the_configured_noise():
     assert noise_variance == pytest.approx(2e-6 * 50.0 * (math.pi / 4) / math.sin(math.pi / 4))
 
 
+def test_the_noise_seed_parameter_gives_the_part_that_seed():
+    from gyro_sim.ros.processor import Processor
+    from gyro_sim.ros.recording import default_parameters, input_message
+
+    config = load_config('fabricated')
+
+    def rates(part, **params):
+        node = Processor(part, {**default_parameters(part), **params})
+        return [node.process('imu', input_message(k * 10**6, (0.1, 0.0, 0.0), (0, 0, 9.80665)),
+                             0).reading.rate.copy() for k in range(50)]
+
+    seeded = rates(config, noise_seed=12345)
+    np.testing.assert_array_equal(seeded, rates(config.with_seed(12345)))
+    assert not np.array_equal(seeded, rates(config))
+    assert default_parameters(config.with_seed(7))['noise_seed'] == 7
+
+
 def test_quantization_carries_its_remainder_so_the_allan_slope_is_minus_one():
     # the output's integral stays within half an LSB of the exact one (a delta-angle output):
     # its Allan deviation falls as 1 / tau (IEEE Q), not as white noise's 1 / sqrt(tau)

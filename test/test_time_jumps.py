@@ -30,7 +30,7 @@ def config():
 
 
 def _processor(config, **params) -> processor.Processor:
-    return processor.Processor(config, {**recording.default_parameters(), **params})
+    return processor.Processor(config, {**recording.default_parameters(config), **params})
 
 
 def _rate(k: int) -> np.ndarray:

@@ -56,23 +56,27 @@ WARN_THROTTLE_S = 1.0
 LATENCY_WINDOW = 10000  # callbacks kept for the latency percentiles
 
 
+def _checked(values: dict) -> dict:
+    """Return the parameter ``values``, or raise the first one's problem (a clear error)."""
+    for name, value in values.items():
+        reason = parameters.problem(name, value)
+        if reason:
+            raise ConfigError(f'parameter {reason}')
+    return values
+
 class GyroNode(Node):
     """The gyroscope emulator node; see the module docstring."""
 
     def __init__(self, context: Context | None = None) -> None:
         super().__init__('gyro_node', context=context)
         parameters.declare(self)
-        values = parameters.values(self)
-        for name, value in values.items():
-            reason = parameters.problem(name, value)
-            if reason:
-                raise ConfigError(f'parameter {reason}')
+        values = _checked(parameters.values(self))
         try:
             self.config = load_config(values['config_file'])
         except ConfigError as error:
             raise ConfigError(f'parameter config_file: {error}') from None
-        parameters.declare_from_config(self, self.config)  # temperature_c: the config's
-        values = parameters.values(self)
+        parameters.declare_from_config(self, self.config)  # temperature_c, noise_seed
+        values = _checked(parameters.values(self))
         # The processing of each input, shared with the offline tools (one code path).
         # Inputs arrive and outputs leave as CDR bytes (raw subscriptions, bytes published):
         # rclpy's message objects cost more than the model step (docs/performance.md).

@@ -13,7 +13,7 @@ from typing import Any
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 
-from gyro_sim.model.params import Config, Temperature, TEMPERATURE_RANGE
+from gyro_sim.model.params import Config, Noise, Temperature, TEMPERATURE_RANGE
 from gyro_sim.model.simulate import MODELS
 from gyro_sim.ros.conversions import TWIST_LINEAR_MODES, UP_AXES
 
@@ -69,6 +69,10 @@ SPECS: dict[str, tuple[Any, int, str, bool, list | None]] = {
                       'deg C: temperature of the part at start, until substrate/temperature '
                       'moves it; default: temperature.initial_c of the configuration', True,
                       _range(*TEMPERATURE_RANGE)),
+    'noise_seed': (Noise().seed, _D.PARAMETER_INTEGER,
+                   'noise seed of the part, 0 to 2^63 - 1: the same seed and inputs give the '
+                   'same noise (a Monte Carlo runs a node per seed); default: noise.seed of the '
+                   'configuration', True, None),
     'record': ('', _D.PARAMETER_STRING,
                'MCAP file to record the inputs and outputs to (rosbag2 layout; '
                'gyro-sim replay re-runs it); empty = no recording', True, None),
@@ -76,10 +80,15 @@ SPECS: dict[str, tuple[Any, int, str, bool, list | None]] = {
 #: The parameters that decide the outputs: a recording's ``gyro_sim/parameters`` record.
 RECORDED: tuple[str, ...] = tuple(name for name in SPECS if name != 'record')
 #: Parameters added after the first recordings: a bag without them ran at their default.
-ADDED_LATER: tuple[str, ...] = ('reset_on_gap', 'temperature_c')
+ADDED_LATER: tuple[str, ...] = ('reset_on_gap', 'temperature_c', 'noise_seed')
 #: Parameters whose default is the configuration's (declared once it is loaded); their
 #: ``SPECS`` default is the shipped default configuration's.
-FROM_CONFIG: tuple[str, ...] = ('temperature_c',)
+FROM_CONFIG: tuple[str, ...] = ('temperature_c', 'noise_seed')
+
+
+def config_defaults(config: Config) -> dict[str, Any]:
+    """Return the defaults of ``FROM_CONFIG`` that ``config`` gives."""
+    return {'temperature_c': config.temperature.initial_c, 'noise_seed': config.noise.seed}
 
 
 def _declare(node: Node, specs: dict) -> None:
@@ -98,7 +107,8 @@ def declare(node: Node) -> None:
 
 def declare_from_config(node: Node, config: Config) -> None:
     """Declare ``FROM_CONFIG``, defaulting to ``config``'s values (overrides apply here)."""
-    _declare(node, {'temperature_c': (config.temperature.initial_c, *SPECS['temperature_c'][1:])})
+    _declare(node, {name: (default, *SPECS[name][1:])
+                    for name, default in config_defaults(config).items()})
 
 
 def problem(name: str, value: Any) -> str | None:
@@ -128,6 +138,8 @@ def problem(name: str, value: Any) -> str | None:
         return f'output_rate must be 0 (one output per input) or at least {MIN_OUTPUT_RATE} Hz'
     if name == 'config_file' and not value:
         return 'config_file must not be empty'
+    if name == 'noise_seed' and value < 0:
+        return f'noise_seed must be 0 to 2^63 - 1, got {value}'
     return None
 
 

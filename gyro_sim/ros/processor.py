@@ -63,6 +63,8 @@ class Processor:
         self.temperature_c = float(params['temperature_c'])
         if self.temperature_c != config.temperature.initial_c:
             config = config.at_temperature(self.temperature_c)
+        if params['noise_seed'] != config.noise.seed:
+            config = config.with_seed(int(params['noise_seed']))
         self._config = config
         self._initial = initial
         self.emulator = Emulator(config, params['model'],

@@ -37,7 +37,7 @@ def default_parameters(config: Config | None = None) -> dict[str, Any]:
     """Return the node's parameters that decide its outputs, at their defaults (``config``'s)."""
     params = {name: parameters.SPECS[name][0] for name in parameters.RECORDED}
     if config is not None:
-        params['temperature_c'] = config.temperature.initial_c
+        params.update(parameters.config_defaults(config))
     return params
 
 

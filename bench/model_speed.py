@@ -17,7 +17,7 @@ import time
 import numpy as np
 from table import best_time, Row, target_row
 
-from gyro_sim.model import ensemble, integrate, simulate, slow, temperature
+from gyro_sim.model import inputs, integrate, simulate, slow, temperature
 from gyro_sim.model.emulator import Emulator
 from gyro_sim.model.inputs import Inputs
 from gyro_sim.model.params import Config, config_from_dict, Noise, ReadoutChain
@@ -147,7 +147,7 @@ def cost_growth() -> list[Row]:
 
 def _batch_per_second(config, duration=5.0):
     t, w, f = _input_samples(duration)
-    segs = ensemble.linear_segments(config.scaling, t, w, f)
+    segs = inputs.linear_segments(config.scaling, t, w, f)
     tau = config.scaling.w_t * t
     stepper = slow.SlowStepper(config)
     x0 = stepper.initial(np.zeros(6), segs[0, 1:4])
@@ -176,11 +176,11 @@ def _emulator_rtf(config, model, duration):
 
 
 def _emulator_run_row(config, duration=2.0):
-    """Emulator.run, the batch form of update (issue 14's API), over the same samples."""
+    """Emulator.run, the batch form of update (one compiled call), over the same samples."""
     t, w, f = _input_samples(duration)
     rtf = duration / best_time(lambda: Emulator(config, 'slow').run(t, w, f), 2)
     return Row('real time, 1 kHz input', 'slow: Emulator.run, all inputs in one call',
-               f'{rtf:.3g} x', '', 'today a loop over update')
+               f'{rtf:.3g} x', '', 'one compiled call after the first input')
 
 
 #: Where an Emulator.update call goes: (label, file suffix, function), cProfile tottime.
@@ -217,7 +217,7 @@ def _emulator_profile_row(config, duration=2.0):
 
 def _stepper_rtf(config, model, duration):
     t, w, f = _input_samples(duration)
-    segs = ensemble.linear_segments(config.scaling, t, w, f)
+    segs = inputs.linear_segments(config.scaling, t, w, f)
     tau = config.scaling.w_t * t
     if model == 'slow':
         stepper = slow.SlowStepper(config)

@@ -24,7 +24,7 @@ from gyro_sim import cli
 from gyro_sim.bag import topics
 from gyro_sim.bag.reader import BagReader
 from gyro_sim.bag.writer import BagWriter
-from gyro_sim.model import ensemble, slow
+from gyro_sim.model import inputs, slow
 from gyro_sim.model.emulator import Emulator
 from gyro_sim.resources import load_config
 from gyro_sim.ros import recording, replay
@@ -150,7 +150,7 @@ def _model_ceiling() -> tuple[float, float]:
         for sample in zip(t, w, f):
             emu.update(*sample)
 
-    segs = ensemble.linear_segments(config.scaling, t, w, f)
+    segs = inputs.linear_segments(config.scaling, t, w, f)
     tau = config.scaling.w_t * (t - t[0])
     stepper = slow.SlowStepper(config)
     x0 = stepper.initial(np.zeros(6), segs[0, 1:4])

@@ -102,3 +102,27 @@ def test_the_packed_groups_unpack_to_the_same_coeffs():
     assert coeffs.unpack(np.array(c, dtype=float)) == c
     count = np.arange(coeffs.SIZE, dtype=float) + 1.0  # no field left at its default
     assert coeffs.unpack(count) == coeffs.Coeffs(*count)
+
+
+@pytest.mark.parametrize('name', ['default', 'fabricated'])
+def test_run_in_pieces_equals_update_one_by_one_bit_for_bit(name):
+    # Emulator.run steps the slow model in one compiled call per piece: the same readings,
+    # faults and state as update, for the ideal part and the noisy, filtered, quantized one
+    config = load_config(name)
+    t, w, f, _ = _history(0.12)
+    w[:, 2] += np.linspace(0.0, 3.0, len(t))  # every slope different
+    f[:, 0] = 0.5 * np.sin(40.0 * t)
+    stepped = emulator.Emulator(config, rate_range=5.5)
+    one = [stepped.update(*sample) for sample in zip(t, w, f)]
+    batched = emulator.Emulator(config, rate_range=5.5)
+    pieces = [batched.run(t[a:b], w[a:b], f[a:b]) for a, b in ((0, 1), (1, 40), (40, len(t)))]
+    for field in ('rate', 'in_phase', 'quadrature', 'tilt', 'true_rate'):
+        assert np.array_equal(np.vstack([getattr(p, field) for p in pieces]),
+                              np.array([getattr(r, field) for r in one])), field
+    assert [emulator.FAULTS[c] for p in pieces for c in p.faults] == [r.faults for r in one]
+    assert any(r.faults for r in one) and not all(r.faults for r in one)
+    # and the state after: the next input reads the same either way
+    after = (t[-1] + 1e-3, w[-1], f[-1])
+    assert np.array_equal(stepped.update(*after).rate, batched.update(*after).rate)
+    with pytest.raises(ValueError, match='does not follow'):
+        batched.run(t[-3:], w[-3:], f[-3:])

@@ -13,7 +13,7 @@ import pytest
 
 from gyro_sim.model import ensemble
 from gyro_sim.model.emulator import Emulator
-from gyro_sim.model.inputs import linear_segment, SEGMENT_SIZE
+from gyro_sim.model.inputs import linear_segment, linear_segments, SEGMENT_SIZE
 from gyro_sim.resources import load_config
 
 CONFIG = load_config('default')
@@ -31,7 +31,7 @@ def _samples(n=120, rate_hz=4000.0):
 
 def test_segments_equal_linear_segment_bit_for_bit():
     t, w, f = _samples()
-    segs = ensemble.linear_segments(CONFIG.scaling, t, w, f)
+    segs = linear_segments(CONFIG.scaling, t, w, f)
     assert segs.shape == (len(t) - 1, SEGMENT_SIZE)
     for i in range(len(t) - 1):
         dt = t[i + 1] - t[i]

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gyro_sim.model import electronics, slow
-from gyro_sim.model.inputs import F, F_DOT, OM, OM_DOT, SEGMENT_SIZE, TAU0
+from gyro_sim.model.inputs import linear_segments
 from gyro_sim.model.jit import jit
-from gyro_sim.model.params import Config, config_from_dict, Scaling
+from gyro_sim.model.params import Config, config_from_dict
 
 
 def spread(config: Config, sigma: dict[str, float], n: int, seed: int = 0,
@@ -59,30 +59,6 @@ def spread(config: Config, sigma: dict[str, float], n: int, seed: int = 0,
         data['imperfections'].update({name: v[i].tolist() for name, v in offsets.items()})
         configs.append(config_from_dict(data, source=f'{config.source} (device {i})'))
     return configs
-
-
-def linear_segments(scaling: Scaling, t: np.ndarray, w: np.ndarray,
-                    f: np.ndarray) -> np.ndarray:
-    """
-    Segments between consecutive samples, (n - 1, SEGMENT_SIZE): arrays of ``linear_segment``.
-
-    Sample ``i`` (time ``t[i] - t[0]``, rate ``w[i]``, force ``f[i]``) starts segment ``i``
-    with the slopes to sample ``i + 1``, exactly as :meth:`Emulator.update` builds them (the
-    same floating-point operations, so the same bits).
-    """
-    dt = (t[1:] - t[:-1])[:, None]
-    w_dot = (w[1:] - w[:-1]) / dt
-    f_dot = (f[1:] - f[:-1]) / dt
-    w_t = scaling.w_t
-    w_t2 = w_t**2
-    force = scaling.radius * w_t2
-    segs = np.empty((len(t) - 1, SEGMENT_SIZE))
-    segs[:, TAU0] = w_t * (t[:-1] - t[0])
-    segs[:, OM:OM + 3] = w[:-1] / w_t
-    segs[:, OM_DOT:OM_DOT + 3] = w_dot / w_t2
-    segs[:, F:F + 3] = f[:-1] / force
-    segs[:, F_DOT:F_DOT + 3] = f_dot / force / w_t
-    return segs
 
 
 @dataclass(frozen=True)

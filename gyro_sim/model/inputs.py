@@ -146,6 +146,33 @@ def linear_segment(scaling: Scaling, t: float, w, w_dot, f, f_dot) -> np.ndarray
                      f_dot[2] / force / w_t])
 
 
+
+def linear_segments(scaling: Scaling, t: np.ndarray, w: np.ndarray, f: np.ndarray,
+                    origin: float | None = None, end: bool = False) -> np.ndarray:
+    """
+    Segments between consecutive samples, (n - 1, SEGMENT_SIZE): rows of :func:`linear_segment`.
+
+    Segment ``i`` has the slopes from sample ``i`` to ``i + 1`` and starts at sample ``i``
+    (time ``t[i] - origin``, default ``t[0]``; rate ``w[i]``, force ``f[i]``), or with
+    ``end`` at sample ``i + 1``: what :meth:`Emulator.update` builds for the interval and for
+    the reading at its end, with the same floating-point operations, so the same bits.
+    """
+    origin = t[0] if origin is None else origin
+    dt = (t[1:] - t[:-1])[:, None]
+    w_dot = (w[1:] - w[:-1]) / dt
+    f_dot = (f[1:] - f[:-1]) / dt
+    at = slice(1, None) if end else slice(None, -1)
+    w_t = scaling.w_t
+    w_t2 = w_t**2
+    force = scaling.radius * w_t2
+    segs = np.empty((len(t) - 1, SEGMENT_SIZE))
+    segs[:, TAU0] = w_t * (t[at] - origin)
+    segs[:, OM:OM + 3] = w[at] / w_t
+    segs[:, OM_DOT:OM_DOT + 3] = w_dot / w_t2
+    segs[:, F:F + 3] = f[at] / force
+    segs[:, F_DOT:F_DOT + 3] = f_dot / force / w_t
+    return segs
+
 def scaled_segment(om=(0.0, 0.0, 0.0), om_dot=(0.0, 0.0, 0.0), f=(0.0, 0.0, 0.0),
                    f_dot=(0.0, 0.0, 0.0), tau0: float = 0.0) -> np.ndarray:
     """Segment from dimensionless values (``om``, ``om'``, ``f``, ``f'`` at ``tau0``)."""

@@ -163,6 +163,7 @@ def rows(work: Path) -> list[Row]:
     """Return the replay and MCAP rows; ``work`` holds the bag and the profile."""
     work.mkdir(parents=True, exist_ok=True)
     section = 'replay offline (slow model)'
+    _make_bag(work)  # once first: the kernels compiled, if the model just changed
     start = time.perf_counter()
     bag = _make_bag(work)
     inputs = int(DURATION * SAMPLE_RATE) + 1

@@ -1,17 +1,18 @@
 """
 Lot rows: devices per second on a local Dask cluster of 1 and 2 workers; cost per device.
 
-Each cluster is warmed first (a lot of other devices: imports, compiled kernels loaded), so
-the rate is the steady one of a long lot (long enough that the last batch, when one worker
-may wait for the other, is a few percent of it), every set-up computed (an empty set-up
-cache: a bench run does not find the parts of the last one); beside it, the cores the
-workers got (their CPU seconds per wall second): on a shared machine, what limits the
-speed-up. The cost per device in a batch (all four tests; the 1-worker rate, one BLAS
-thread per worker) is set against one ``gyro-sim datasheet --quick`` process per device
-(its configuration file written out), the issue's comparison: the datasheet measures more
-than the lot's tests (an Allan record, a frequency response); ``gyro-sim calibrate`` per
-device, which measures less (no temperature, no record), and the same batches in this
-process (BLAS threads as the machine gives them) are shown beside.
+Both clusters are open together, each warmed first (a lot of other devices: imports,
+compiled kernels loaded), so the rate is the steady one of a long lot (long enough that the
+last batch, when one worker may wait for the other, is a few percent of it), every set-up
+computed (an empty set-up cache: a bench run does not find the parts of the last one). The
+speed-up is the median of ``REPEAT`` pairs of lots run back to back, one on each cluster;
+beside it, the cores the workers got (their CPU seconds per wall second): on a shared
+machine, what limits the speed-up. The cost per device in a batch (all four tests; the best
+1-worker rate, one BLAS thread per worker) is set against one ``gyro-sim datasheet --quick``
+process per device (its configuration file written out), the issue's comparison: the
+datasheet measures more than the lot's tests (an Allan record, a frequency response);
+``gyro-sim calibrate`` per device, which measures less (no temperature, no record), and the
+same batches in this process (BLAS threads as the machine gives them) are shown beside.
 """
 
 from dataclasses import replace
@@ -30,7 +31,7 @@ from gyro_sim.lot.spread import draw, read_spread
 from gyro_sim.resources import config_path, load_config
 
 DEVICES = 120
-REPEAT = 2  # alternated runs of each cluster
+REPEAT = 3  # pairs of runs, one on each cluster
 BATCH = 4
 PROCESSES = 2  # processes per command run to price one
 
@@ -45,29 +46,29 @@ def _cpu(client) -> float:
     return sum(client.run(time.process_time).values())
 
 
-def _rate(workers: int, seed_offset: int) -> tuple[float, float]:
-    """Return the devices per second and the cores the workers got (their CPU s per s)."""
-    with dispatch.cluster(workers=workers) as client:
-        dispatch.run_lot(_lot(1000 + seed_offset, devices=2 * workers), client)  # warm
-        cpu = _cpu(client)
-        start = time.perf_counter()
-        dispatch.run_lot(_lot(seed_offset), client)
-        wall = time.perf_counter() - start
-        return DEVICES / wall, (_cpu(client) - cpu) / wall
+def _rate(client, seed_offset: int) -> tuple[float, float]:
+    """Return the devices per second of a lot on ``client`` and the cores its workers got."""
+    cpu = _cpu(client)
+    start = time.perf_counter()
+    dispatch.run_lot(_lot(seed_offset), client)
+    wall = time.perf_counter() - start
+    return DEVICES / wall, (_cpu(client) - cpu) / wall
 
 
-def _best_rates() -> dict[int, list[tuple[float, float]]]:
+def _paired_rates() -> list[dict[int, tuple[float, float]]]:
     """
-    :func:`_rate` of 1 and 2 workers, alternated ``REPEAT`` times, the best of each first.
+    :func:`_rate` of a 1-worker and a 2-worker cluster, open together, in ``REPEAT`` pairs.
 
-    Other parts each time; the best, because a shared machine's speed drifts by tens of
-    percent from one run to the next.
+    Each pair runs one lot on each cluster back to back (other parts each time), so that the
+    ratio within a pair sees the same machine: a shared one's speed drifts by tens of percent
+    from one run to the next, more than the difference measured.
     """
-    runs = {1: [], 2: []}
-    for repeat in range(REPEAT):
-        for workers in runs:
-            runs[workers].append(_rate(workers, 10 * repeat + workers))
-    return {workers: sorted(rates, reverse=True) for workers, rates in runs.items()}
+    with dispatch.cluster(workers=1) as one, dispatch.cluster(workers=2) as two:
+        clients = {1: one, 2: two}
+        for workers, client in clients.items():  # warm: imports, compiled kernels loaded
+            dispatch.run_lot(_lot(1000 + workers, devices=2 * workers), client)
+        return [{workers: _rate(client, 10 * repeat + workers)
+                 for workers, client in clients.items()} for repeat in range(REPEAT)]
 
 
 def _process_per_device(command: list[str], seed_offset: int) -> float:
@@ -95,11 +96,11 @@ def rows() -> list[Row]:
 
 def _rows() -> list[Row]:
     section = (f'lot ({DEVICES} devices of config/lot_spread.yaml, all tests, batches of {BATCH}, '
-               f'best of {REPEAT} alternated runs)')
-    runs = _best_rates()
-    (one, one_cores), (two, two_cores) = runs[1][0], runs[2][0]
-    others = {workers: ', '.join(f'{rate:.3g}' for rate, _ in rates[1:])
-              for workers, rates in runs.items()}
+               f'{REPEAT} pairs of runs)')
+    pairs = _paired_rates()
+    ratios = sorted(pair[2][0] / pair[1][0] for pair in pairs)
+    (one, one_cores), (two, two_cores) = (max(pair[w] for pair in pairs) for w in (1, 2))
+    runs = {w: ', '.join(f'{pair[w][0]:.3g}' for pair in pairs) for w in (1, 2)}
     dispatch.run_lot(_lot(3000, devices=2))  # this process warm
     start = time.perf_counter()
     dispatch.run_lot(_lot(3001, devices=2 * BATCH))
@@ -108,11 +109,13 @@ def _rows() -> list[Row]:
                                     2000)
     calibrate = _process_per_device(['calibrate'], 2100)
     return [
-        Row(section, 'local cluster, 1 worker', f'{one:.3g} devices/s',
-            ratio=f'the worker got {one_cores:.2f} cores; other runs {others[1]}'),
-        Row(section, 'local cluster, 2 workers', f'{two:.3g} devices/s',
-            ratio=f'the workers got {two_cores:.2f} cores; other runs {others[2]}'),
-        target_row(section, '2 workers over 1 (devices per second)', two / one, 'x', 1.7),
+        Row(section, 'local cluster, 1 worker (best run)', f'{one:.3g} devices/s',
+            ratio=f'the worker got {one_cores:.2f} cores; runs {runs[1]}'),
+        Row(section, 'local cluster, 2 workers (best run)', f'{two:.3g} devices/s',
+            ratio=f'the workers got {two_cores:.2f} cores; runs {runs[2]}'),
+        target_row(section, '2 workers over 1 (devices per second, median of the pairs)',
+                   ratios[len(ratios) // 2], 'x', 1.7),
+        Row(section, 'ratio in each pair', ', '.join(f'{r:.3g}' for r in ratios)),
         Row(section, 'per device in a batch, 1 worker', f'{1e3 / one:.4g} ms'),
         Row(section, 'per device in a batch, in this process', f'{in_batch * 1e3:.4g} ms'),
         Row(section, 'one gyro-sim datasheet --quick process per device',

@@ -111,6 +111,26 @@ def test_table_is_complete_sorted_and_has_units(reference):
     assert np.corrcoef(density, 1 / np.sqrt(q))[0, 1] > 0.9
 
 
+def test_the_noise_density_columns_are_what_the_emulated_part_shows(reference):
+    # device 3 of the table, emulated at rest through its 100 Hz readout: the rate noise
+    # density well below the filter's band is the white density the table states
+    from scipy.signal import welch
+
+    from gyro_sim.model.emulator import Emulator
+
+    part = draw(CONFIG, SPREAD, 3)[0]
+    fs, n = 1000.0, 40_000
+    t = np.arange(n) / fs
+    run = Emulator(part).run(t, np.zeros((n, 3)), np.tile((0.0, 0.0, 9.80665), (n, 1)))
+    for axis in range(2):
+        f, psd = welch(run.rate[2000:, axis], fs=fs, nperseg=2000)
+        band = (f >= 2.0) & (f <= 20.0)
+        stated = reference.column(f'noise_density_{axis + 1}').to_numpy()[3]
+        assert np.sqrt(psd[band].mean()) == pytest.approx(stated, rel=0.1)
+    thermo = reference.column('noise_thermomechanical').to_numpy()
+    assert np.all(reference.column('noise_density_1').to_numpy() > thermo)  # pickoff on
+
+
 def test_summary_against_the_table(reference):
     result = summary.summarize(reference, figures.FIGURES, SPREAD.limits)
     assert result['devices'] == DEVICES

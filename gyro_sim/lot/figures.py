@@ -9,8 +9,11 @@ The tests (``TESTS``), each a set of columns (``FIGURES``, SI, the unit in the m
   the trim removes) and the quadrature at rest, rate-equivalent; and the 2 % settling time of
   a rate step about E1 from the batch record below;
 - ``static``: the zero-rate output of the batch record, after settling (the trimmed bias as
-  the slow model reads it), and the thermomechanical rate-noise density in closed form
-  (:func:`gyro_sim.model.noise.thermomechanical_rate_density`, the part's physical floor);
+  the slow model reads it), the thermomechanical rate-noise density in closed form
+  (:func:`gyro_sim.model.noise.thermomechanical_rate_density`, the part's physical floor)
+  and each axis' white rate-noise density with the pickoff's and IEEE ``N`` beside it
+  (:func:`gyro_sim.model.noise.white_rate_density` through the part's own gain: what its
+  Allan deviation shows at short times, checked against the emulated part in the tests);
 - ``tumble``: the bias g-sensitivity (:func:`gyro_sim.model.electronics.tumble`), its largest;
 - ``temperature``: the trimmed bias and the scale factor of the part calibrated at the
   reference temperature, read at ``reference_c -+ 25 K`` (``Config.at_temperature``):
@@ -73,6 +76,8 @@ FIGURES: tuple[Figure, ...] = tuple(
                 'at rest (slow model)')
     + [Figure('noise_thermomechanical', 'rad/s/sqrt(Hz)', 'static', 'thermomechanical rate-'
               'noise density, one-sided, per axis (closed form)')]
+    + _per_axis('noise_density', 'rad/s/sqrt(Hz)', 'static', 'white rate-noise density of '
+                'axis {k}, one-sided: thermomechanical, pickoff and N (closed form)')
     + [Figure(f'g_sensitivity_{k}_e{j}', 'rad/s/(m/s^2)', 'tumble',
               f'bias of axis {k} per specific force along E{j}')
        for k in (1, 2) for j in (1, 2, 3)]
@@ -103,7 +108,10 @@ def _rate(config: Config) -> dict[str, float]:
 
 
 def _static(config: Config) -> dict[str, float]:
-    return {'noise_thermomechanical': noise.thermomechanical_rate_density(config)}
+    part = electronics.calibrate(config)  # shared with the rate test's (cached)
+    return {'noise_thermomechanical': noise.thermomechanical_rate_density(config),
+            'noise_density_1': noise.white_rate_density(config, abs(part.g1)),
+            'noise_density_2': noise.white_rate_density(config, abs(part.g2))}
 
 
 def _tumble(config: Config) -> dict[str, float]:

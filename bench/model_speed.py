@@ -334,8 +334,8 @@ def temperature_move() -> list[Row]:
                 f'{built / moved:.0f} x flow_at')]
 
 
-#: Alternated runs of each part in the noise-cost rows, and inputs per run.
-NOISE_REPEAT = 8
+#: Pairs of runs (one of each part) in the noise-cost rows, and inputs per run.
+NOISE_PAIRS = 21
 NOISE_INPUTS = 1000
 
 
@@ -353,25 +353,26 @@ def noise_cost() -> list[Row]:
     CPU per input of the slow model, the fabricated part noiseless and with its noise on.
 
     Issue 14's target: every noise term and the 100 Hz filter (config/fabricated.yaml) within
-    25 % of the same part without noise, readout filter or LSB. Runs of the two alternate
-    (``NOISE_REPEAT`` each, the best kept), so that a drift of the machine hits both.
+    25 % of the same part without noise, readout filter or LSB. ``NOISE_PAIRS`` pairs of
+    runs, one of each part back to back; the ratio is the median of the pairs' (a shared
+    host's speed drifts by tens of percent within a minute, the pair sees one speed), the
+    costs the best runs.
     """
     noisy = load_config('fabricated')
     quiet = replace(noisy, noise=Noise(), readout=ReadoutChain())
     t, w, f = _input_samples(NOISE_INPUTS / INPUT_RATE)
-    costs = {}
     for config in (quiet, noisy):
-        Emulator(config, 'slow').run(t[:3], w[:3], f[:3])  # kernels compiled, set-up cached
-    for _ in range(NOISE_REPEAT):
-        for name, config in (('quiet', quiet), ('noisy', noisy)):
-            costs[name] = min(costs.get(name, math.inf), _cpu_per_input(config, t, w, f))
+        _cpu_per_input(config, t, w, f)  # kernels compiled and loaded, set-up cached
+    pairs = [(_cpu_per_input(quiet, t, w, f), _cpu_per_input(noisy, t, w, f))
+             for _ in range(NOISE_PAIRS)]
+    ratio = float(np.median([b / a for a, b in pairs]))
     section = 'noise (issue 14), slow model, 1 kHz input'
     return [Row(section, 'fabricated part without noise, filter or LSB: CPU per input',
-                f'{costs["quiet"] * 1e6:.3g} us'),
+                f'{min(a for a, _ in pairs) * 1e6:.3g} us', '', 'best run'),
             Row(section, 'with every noise term, the 100 Hz filter and the LSB',
-                f'{costs["noisy"] * 1e6:.3g} us'),
-            target_row(section, 'noisy over noiseless (CPU per input)',
-                       costs['noisy'] / costs['quiet'], 'x', 1.25, higher_is_better=False)]
+                f'{min(b for _, b in pairs) * 1e6:.3g} us', '', 'best run'),
+            target_row(section, f'noisy over noiseless (CPU per input, median of {NOISE_PAIRS} '
+                       'pairs)', ratio, 'x', 1.25, higher_is_better=False)]
 
 
 def rows() -> list[Row]:

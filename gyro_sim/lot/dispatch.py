@@ -125,20 +125,33 @@ def run_lot(lot: Lot, client=None,
     return _table(lot, list(parts.values()))
 
 
+#: Dask settings of the local cluster. Without a dashboard nobody sees the workers'
+#: statistical profiles, and taking them (a stack sample every 10 ms) cost a tenth of each
+#: worker's time here; the event loops' and the memory's health checks poll less often (0.03
+#: of a core in the lot's own process). An existing cluster keeps its own settings.
+LOCAL_SETTINGS = {'distributed.worker.profile.enabled': False,
+                  'distributed.admin.tick.interval': '200ms',
+                  'distributed.worker.memory.monitor-interval': '1s',
+                  'distributed.admin.system-monitor.interval': '2s'}
+
+
 @contextmanager
 def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
     """
     Open a ``distributed.Client`` on ``scheduler`` (an address), else on a ``LocalCluster``.
 
-    The local cluster: ``workers`` processes of one thread each, on 127.0.0.1, no dashboard.
+    The local cluster: ``workers`` processes of one thread each, on 127.0.0.1, no dashboard,
+    ``LOCAL_SETTINGS``.
     """
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
         with Client(scheduler) as client:
             yield client
         return
-    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                      host='127.0.0.1', dashboard_address=None) as local, \
+    with dask.config.set(LOCAL_SETTINGS), \
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                         host='127.0.0.1', dashboard_address=None) as local, \
             Client(local) as client:
         yield client

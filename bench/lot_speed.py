@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 
+import numpy as np
 from table import empty_setup_cache, Row, target_row
 import yaml
 
@@ -101,6 +102,8 @@ def _rows() -> list[Row]:
     ratios = sorted(pair[2][0] / pair[1][0] for pair in pairs)
     (one, one_cores), (two, two_cores) = (max(pair[w] for pair in pairs) for w in (1, 2))
     runs = {w: ', '.join(f'{pair[w][0]:.3g}' for pair in pairs) for w in (1, 2)}
+    per_core = float(np.median([(pair[2][0] / pair[2][1]) / (pair[1][0] / pair[1][1])
+                                for pair in pairs]))
     dispatch.run_lot(_lot(3000, devices=2))  # this process warm
     start = time.perf_counter()
     dispatch.run_lot(_lot(3001, devices=2 * BATCH))
@@ -116,6 +119,8 @@ def _rows() -> list[Row]:
         target_row(section, '2 workers over 1 (devices per second, median of the pairs)',
                    ratios[len(ratios) // 2], 'x', 1.7),
         Row(section, 'ratio in each pair', ', '.join(f'{r:.3g}' for r in ratios)),
+        Row(section, 'per worker CPU second, 2 workers over 1 (median of the pairs)',
+            f'{per_core:.3g} x', '', 'below 1: each core slower with both busy (the host)'),
         Row(section, 'per device in a batch, 1 worker', f'{1e3 / one:.4g} ms'),
         Row(section, 'per device in a batch, in this process', f'{in_batch * 1e3:.4g} ms'),
         Row(section, 'one gyro-sim datasheet --quick process per device',

@@ -126,3 +126,6 @@ def test_run_in_pieces_equals_update_one_by_one_bit_for_bit(name):
     assert np.array_equal(stepped.update(*after).rate, batched.update(*after).rate)
     with pytest.raises(ValueError, match='does not follow'):
         batched.run(t[-3:], w[-3:], f[-3:])
+    fresh = emulator.Emulator(config)
+    empty = fresh.run(t[:0], w[:0], f[:0])  # nothing in, nothing out, no time origin set
+    assert empty.rate.shape == (0, 2) and not fresh.started

@@ -612,7 +612,7 @@ class Emulator:
         # time origin) and the other models one update each
         batch = self.model == 'slow' and (self._chain is not None
                                           or not self._noise.packed[noise.P_BROWNIAN])
-        first = int(not self.started) if batch else len(t)
+        first = min(int(not self.started), len(t)) if batch else len(t)
         for i in range(first):
             reading = self.update(t[i], w[i], f[i])
             values[i, RATE:IN_PHASE] = reading.rate

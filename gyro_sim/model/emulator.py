@@ -188,7 +188,8 @@ def _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, mu_z, max_step, cache, 
     """
     Advance the slow flow over one interval with its noise, step by step (slow.advance).
 
-    After each internal step the Brownian increment (:func:`noise.slow_brownian`) and, with
+    After each internal step the Brownian increment (:func:`noise.slow_brownian`, its factor
+    :func:`noise.brownian_factor` once for the interval's equal steps) and, with
     ``chain_on``, a step of the readout chain on the amplitudes reached: the chain sees the
     rotor at the flow's own pace (at most 8 drive periods), whatever the input rate.
     ``views``: the chain (:func:`readout_chain.chain_views`).
@@ -196,14 +197,17 @@ def _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, mu_z, max_step, cache, 
     n_steps = max(1, int(math.ceil((tau1 - tau0) / max_step - 1e-9)))
     h = (tau1 - tau0) / n_steps
     seed = int(p[noise.P_SEED])
+    brownian = p[noise.P_BROWNIAN] != 0.0
+    chol = noise_mats[2]
+    if brownian:  # the steps' increments share one factor (one h)
+        chol = noise.brownian_factor(slow._exponentials(l0, h, cache, mats)[1], h, p,
+                                     diffusion, stationary, noise_mats)
     for j in range(n_steps):
         # the steps of slow.advance, one at a time: the same arithmetic
         slow.lawson_steps(x, tau0 + j * h, h, 1, seg, l0, l3, k, b, nl, mu_z, cache, mats,
                           vecs)
-        if p[noise.P_BROWNIAN] != 0.0:
-            e = slow._exponentials(l0, h, cache, mats)[1]
-            noise.slow_brownian(x, e, h, p, diffusion, stationary, nl[slow.NL_WB2], mu_z,
-                                index, j, noise_mats, z)
+        if brownian:
+            noise.slow_brownian(x, chol, h, p, nl[slow.NL_WB2], mu_z, index, j, z)
         if chain_on:
             _chain_read(complex(x[2], x[3]), complex(x[0], x[1]), readout, h / w_t, seed,
                         index, j, noisy, views, z)

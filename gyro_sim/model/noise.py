@@ -267,16 +267,15 @@ def cholesky(a, out):
 
 
 @jit(inline=True)
-def slow_brownian(x, e, h, p, diffusion, stationary, wb2, mu_z, index, sub, mats, z):
+def brownian_factor(e, h, p, diffusion, stationary, mats):
     """
-    Add the Brownian part of one step (``h`` in tau, step ``sub`` of interval ``index``).
+    Return the Cholesky factor of the amplitudes' Brownian increment over a step ``h`` (tau).
 
-    Exact for the linear dynamics: the amplitudes' increment has covariance
-    ``Sigma - E Sigma E^T`` (``E = exp(L0 h)``, ``Sigma`` the stationary covariance; ``D h``
-    when L0 is unstable), the bounce's likewise for its damped oscillator.
-    ``mats`` (3, 4, 4) scratch, ``z`` (6,) scratch.
+    Exact for the linear dynamics: covariance ``Sigma - E Sigma E^T`` (``E = exp(L0 h)``,
+    ``Sigma`` the stationary covariance; ``D h`` when L0 is unstable). The same for every
+    step of an interval (their ``h`` is one): computed once per interval. ``mats`` (3, 4, 4)
+    scratch; the factor is ``mats[2]``.
     """
-    seed = int(p[P_SEED])
     q, tmp, chol = mats[0], mats[1], mats[2]
     if p[P_STABLE] != 0.0:
         mat4.matmul(e, stationary, tmp)
@@ -291,6 +290,18 @@ def slow_brownian(x, e, h, p, diffusion, stationary, wb2, mu_z, index, sub, mats
             for n in range(4):
                 q[m, n] = diffusion[m, n] * h
     cholesky(q, chol)
+    return chol
+
+
+@jit(inline=True)
+def slow_brownian(x, chol, h, p, wb2, mu_z, index, sub, z):
+    """
+    Add the Brownian part of one step (``h`` in tau, step ``sub`` of interval ``index``).
+
+    The amplitudes' increment through ``chol`` (:func:`brownian_factor`), the bounce's by
+    its damped oscillator's exact covariance. ``z`` (6,) scratch.
+    """
+    seed = int(p[P_SEED])
     rng.normals(seed, rng.THERMO_TILT, index, z[:4], sub)
     for m in range(4):
         acc = 0.0

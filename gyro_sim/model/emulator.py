@@ -46,17 +46,15 @@ READING_SIZE = 12
 
 # Layout of the packed part (Emulator._packed), what the noisy slow kernel reads of the part at
 # its temperature, in one argument: these scalars, then the fields of :func:`part_views`.
-S_MU_Z = 0        # bounce damping (dimensionless)
-S_MAX_STEP = 1    # the slow flow's largest step (tau)
-S_W_T = 2         # w_t (rad/s): tau per second
-S_CONTACT = 3     # gap / radius
-S_RADIUS = 4      # m
-S_RANGE = 5       # rate range (rad/s)
-S_LSB = 6         # resolution (rad/s; 0: none)
-S_FLICKER = 7     # bias-instability processes per axis
-S_ORDER = 8       # readout filter order (0: none)
-S_NOISY = 9       # 1 when white noise enters the chain
-S_SIZE = 10
+S_MAX_STEP = 0    # the slow flow's largest step (tau)
+S_W_T = 1         # w_t (rad/s): tau per second
+S_CONTACT = 2     # gap / radius
+S_RADIUS = 3      # m
+S_RANGE = 4       # rate range (rad/s)
+S_LSB = 5         # resolution (rad/s; 0: none)
+S_FLICKER = 6     # bias-instability processes per axis
+S_ORDER = 7       # readout filter order (0: none)
+S_SIZE = 8
 
 
 @jit(inline=True)
@@ -226,11 +224,11 @@ def _slow_noisy_update(part, x, tau0, tau1, seg, cache, mats, vecs, bias, noise_
     """
     sc, c, l0, l3, k, b, nl, readout, noise_buf = part_views(part)
     n_flicker = int(sc[S_FLICKER])
-    noisy = sc[S_NOISY] != 0.0
     p, diffusion, stationary, flicker_tau, flicker_sigma = noise.noise_views(noise_buf,
                                                                              n_flicker)
+    noisy = p[noise.P_WHITE] != 0.0
     views = readout_chain.chain_views(chain, int(sc[S_ORDER]))
-    _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, sc[S_MU_Z], sc[S_MAX_STEP], cache,
+    _slow_interval(x, tau0, tau1, seg, l0, l3, k, b, nl, c.mu_z, sc[S_MAX_STEP], cache,
                    mats, vecs, p, diffusion, stationary, noise_mats, z, sc[S_W_T], index, True,
                    readout, noisy, views)
     noise.advance_bias(bias, dt, p, flicker_tau, flicker_sigma, index, z)
@@ -298,7 +296,7 @@ def _slow_run(part, x, taus, segs, nows, cache, mats, vecs, bias, noise_mats, z,
                                            mats, vecs, bias, noise_mats, z, chain, tilts,
                                            index + i, dts[i], out)
         else:
-            slow.advance(x, segs[i, TAU0], taus[i], segs[i], l0, l3, k, b, nl, sc[S_MU_Z],
+            slow.advance(x, segs[i, TAU0], taus[i], segs[i], l0, l3, k, b, nl, c.mu_z,
                          sc[S_MAX_STEP], cache, mats, vecs)
             faults[i] = _slow_outputs(c, x, nows[i], tilts, readout, sc[S_CONTACT],
                                       sc[S_RADIUS], sc[S_RANGE], out)
@@ -365,7 +363,6 @@ class Emulator:
             self._slow = slow.SlowStepper(config.mechanics())
             self._base_flow = self._slow.flow  # Floquet at the start temperature
         self._noise = noise.noise_model(config, self._slow.flow.l0 if model == 'slow' else None)
-        self._noise_buf = self._noise.buf
         self._variances: dict[float, tuple[float, float]] = {}
         self._chain = self._new_chain()
         self._bias = noise.initial_bias(self._noise)  # the bias processes' state
@@ -415,17 +412,15 @@ class Emulator:
             return None
         flow = self._slow.flow
         scalars = np.zeros(S_SIZE)
-        scalars[S_MU_Z], scalars[S_MAX_STEP], scalars[S_W_T] = \
-            self._c.mu_z, self._slow.max_step, self._sc.w_t
+        scalars[S_MAX_STEP], scalars[S_W_T] = self._slow.max_step, self._sc.w_t
         scalars[S_CONTACT], scalars[S_RADIUS], scalars[S_RANGE] = \
             self._contact, self._radius, self.rate_range
         scalars[S_LSB] = self.config.readout.resolution
         scalars[S_FLICKER] = self._noise.flicker_sigma.size
         scalars[S_ORDER] = 0 if self._chain is None else self._chain.order
-        scalars[S_NOISY] = self._noise.packed[noise.P_WHITE]
         return np.concatenate([scalars, np.array(self._c, dtype=float), flow.l0.ravel(),
                                flow.l3.ravel(), flow.k.ravel(), flow.b.ravel(), flow.nl,
-                               self._readout, self._noise_buf])
+                               self._readout, self._noise.buf])
 
     def _readout_matrix(self) -> np.ndarray:
         """Return the readout's linear part: (rates, amplitudes) per amplitude component."""
@@ -575,7 +570,6 @@ class Emulator:
             self._x[1::2] *= ratio
         self._noise = noise.noise_model(self._part, self._slow.flow.l0
                                         if self.model == 'slow' else None)
-        self._noise_buf = self._noise.buf
         self._packed = self._pack()
         self._variances = {}
 

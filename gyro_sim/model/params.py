@@ -45,7 +45,14 @@ DEVICE_UNITS = {
 }
 _DRIVE_KEYS = {'amplitude': 'rad', 'frequency_hz': 'Hz', 'tracking': ''}
 _SECTIONS = ('device', 'drive', 'imperfections', 'calibration', 'noise', 'readout',
-             'temperature')
+             'temperature', 'output')
+#: The output stage's decimations: integrate and dump over each output period, or the
+#: reading at each sample instant.
+DECIMATIONS = ('average', 'sample')
+#: Bound on the output clock's frequency error (ppm): 1 %, beyond any crystal or RC clock.
+MAX_CLOCK_PPM = 1.0e4
+#: Bound on the output latency and stamp jitter (s): beyond it a sample is no longer news.
+MAX_OUTPUT_DELAY_S = 1.0
 #: Drive frequency tracking under temperature: the frequency set at T0 stays, or it follows
 #: the tilt resonance w_t(T).
 TRACKINGS = ('fixed', 'resonance')
@@ -173,6 +180,26 @@ class ReadoutChain:
 
 
 @dataclass(frozen=True)
+class Output:
+    """
+    The part's output stage (``../shared/MODEL.md`` section 12; ``gyro_sim.model.output``).
+
+    ``data_rate_hz`` None: one reading per input (the stage is off); else samples on the
+    part's own clock (``clock_ppm`` off), decimated (``decimation``), high-passed
+    (``high_pass_hz``, None: none), then range and LSB; stamped ``latency_s`` after the sample
+    instant with ``stamp_jitter_s`` rms jitter, each lost with ``drop_probability``.
+    """
+
+    data_rate_hz: float | None = None
+    clock_ppm: float = 0.0
+    decimation: str = 'average'
+    high_pass_hz: float | None = None
+    latency_s: float = 0.0
+    stamp_jitter_s: float = 0.0
+    drop_probability: float = 0.0
+
+
+@dataclass(frozen=True)
 class Temperature:
     """
     The part's temperature (``../shared/MODEL.md`` section 9), deg C, and its coefficients.
@@ -251,6 +278,7 @@ class Config:
     noise: Noise = Noise()
     readout: ReadoutChain = ReadoutChain()
     temperature: Temperature = Temperature()
+    output: Output = Output()
 
     def _w_t_nominal(self) -> float:
         """``sqrt(K / I)`` at the reference temperature, ``K = Kt + 2 k Delta R (R + l0)``."""
@@ -307,6 +335,12 @@ class Config:
         """Return a copy with noise keys replaced (validated like the file's)."""
         data = self.to_dict()
         data['noise'].update(changes)
+        return config_from_dict(data, source=self.source)
+
+    def with_output(self, **changes: Any) -> 'Config':
+        """Return a copy with output-stage keys replaced (validated like the file's)."""
+        data = self.to_dict()
+        data['output'] = {**asdict(self.output), **changes}
         return config_from_dict(data, source=self.source)
 
     def with_seed(self, seed: int) -> 'Config':
@@ -377,7 +411,9 @@ class Config:
                 'calibration': asdict(self.calibration),
                 'noise': {k: list(v) if isinstance(v, tuple) else v
                           for k, v in asdict(self.noise).items()},
-                'readout': asdict(self.readout), 'temperature': asdict(self.temperature)}
+                'readout': asdict(self.readout), 'temperature': asdict(self.temperature),
+                # only when set: a part without the stage keeps its mapping (and its caches)
+                **({'output': asdict(self.output)} if self.output != Output() else {})}
 
     def summary(self) -> dict[str, float]:
         """Return the derived numbers a user wants: frequencies, Q, detuning, nonlinear groups."""
@@ -514,6 +550,64 @@ def _readout(data: dict, drive_hz: float) -> ReadoutChain:
     return ReadoutChain(**values)
 
 
+def _output(data: dict, drive_hz: float) -> Output:
+    """
+    Validate the ``output`` section; ``drive_hz``: the demodulator's output rate.
+
+    The demodulator gives one amplitude per drive period, so the part cannot sample its
+    readings at half that rate or above: like ``readout.bandwidth_hz``, ``data_rate_hz`` must
+    be below ``drive_hz / 2``. The other keys need ``data_rate_hz`` (they act on its samples).
+    """
+    where = 'output'
+    section = _optional_section(data, where, tuple(f.name for f in fields(Output)))
+    values: dict[str, Any] = {}
+    rate = None
+    if section.get('data_rate_hz') is not None:
+        rate = _positive(section, 'data_rate_hz', where)
+        if not rate < drive_hz / 2:
+            raise ConfigError(
+                f"{where}.data_rate_hz: {rate!r} Hz is not below half the demodulator's rate "
+                f'(one amplitude per drive period, {drive_hz:.6g} Hz)')
+        values['data_rate_hz'] = rate
+    if 'clock_ppm' in section:
+        ppm = _number(section, 'clock_ppm', where)
+        if not abs(ppm) <= MAX_CLOCK_PPM:
+            raise ConfigError(f'{where}.clock_ppm: |{ppm!r}| ppm must be <= {MAX_CLOCK_PPM:g} '
+                              '(a clock off by more than 1 %)')
+        values['clock_ppm'] = ppm
+    if 'decimation' in section:
+        if section['decimation'] not in DECIMATIONS:
+            raise ConfigError(f'{where}.decimation: {section["decimation"]!r} is not one of '
+                              f'{", ".join(DECIMATIONS)}')
+        values['decimation'] = section['decimation']
+    if section.get('high_pass_hz') is not None:
+        corner = _positive(section, 'high_pass_hz', where)
+        if rate is not None and not corner < rate / 2:
+            raise ConfigError(f'{where}.high_pass_hz: {corner!r} Hz is not below half the data '
+                              f'rate ({rate!r} Hz / 2)')
+        values['high_pass_hz'] = corner
+    for key in ('latency_s', 'stamp_jitter_s'):
+        if key in section:
+            delay = _non_negative(section, key, where, 's')
+            if delay > MAX_OUTPUT_DELAY_S:
+                raise ConfigError(f'{where}.{key}: {delay!r} s must be <= '
+                                  f'{MAX_OUTPUT_DELAY_S:g} s')
+            values[key] = delay
+    if 'drop_probability' in section:
+        p = _number(section, 'drop_probability', where)
+        if not 0.0 <= p < 1.0:
+            raise ConfigError(f'{where}.drop_probability: {p!r} is not in [0, 1)')
+        values['drop_probability'] = p
+    output = Output(**values)
+    if rate is None:
+        for key in ('clock_ppm', 'high_pass_hz', 'latency_s', 'stamp_jitter_s',
+                    'drop_probability'):
+            if getattr(output, key) != getattr(Output(), key):
+                raise ConfigError(f'{where}.{key}: needs {where}.data_rate_hz (it acts on the '
+                                  "samples of the part's own clock)")
+    return output
+
+
 def _temperature(data: dict) -> Temperature:
     """Validate the ``temperature`` section (``../shared/MODEL.md`` section 9)."""
     where = 'temperature'
@@ -603,7 +697,7 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
 
     Sections ``device`` and ``drive`` (``../shared/MODEL.md`` 3a) are required,
     ``imperfections`` and ``calibration`` (section 8), ``noise``, ``readout`` and
-    ``temperature`` (section 9) optional; any other section or key is an error naming it.
+    ``temperature`` (section 9), ``output`` (section 12) optional; any other section or key is an error naming it.
     """
     if not isinstance(data, dict):
         raise ConfigError(f'{source}: expected a mapping with sections device and drive')
@@ -661,7 +755,8 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
     config = Config(device=device, drive=drive, source=source,
                     imperfections=_imperfections(data, device), calibration=_calibration(data),
                     noise=_noise(data), temperature=_temperature(data))
-    config = replace(config, readout=_readout(data, config.reference().w_d / (2 * math.pi)))
+    drive_hz = config.reference().w_d / (2 * math.pi)
+    config = replace(config, readout=_readout(data, drive_hz), output=_output(data, drive_hz))
     c3 = tilt_cubic_stiffness(config.coeffs)
     contact = device.gap / device.radius
     if 1.0 + 3.0 * c3 * contact**2 < 0.5:

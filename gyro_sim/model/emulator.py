@@ -29,6 +29,7 @@ from gyro_sim.model import (
     electronics,
     integrate,
     noise,
+    output,
     readout_chain,
     rng,
     slow,
@@ -260,7 +261,7 @@ def _finish(part, state, v, alpha, beta, zeta, dt, row, out):
             carry = noise.B_FLICKER + 2 * n_flicker
             for axis in range(2):
                 exact = out[RATE + axis] + bias[carry + axis]
-                out[RATE + axis] = round(exact / resolution) * resolution
+                out[RATE + axis] = output.to_lsb(exact, resolution)
                 bias[carry + axis] = exact - out[RATE + axis]
     for axis in range(3):
         out[TRUE_RATE + axis] = row[IN_W + axis]

@@ -32,6 +32,8 @@ BIAS_INSTABILITY = 5  # IEEE bias instability B
 RATE_RANDOM_WALK = 6  # IEEE rate random walk K
 TURN_ON = 7         # turn-on bias, drawn once per run
 FILTER = 8          # the white noises through the readout filter
+STAMP_JITTER = 9    # the output stage's stamp jitter, per output sample
+BUS_DROP = 10       # the output stage's lost samples, per output sample
 
 
 @jit
@@ -75,3 +77,15 @@ def normals(seed, stream, index, out, sub=0):
         out[2 * block] = r * math.cos(theta)
         if 2 * block + 1 < n:
             out[2 * block + 1] = r * math.sin(theta)
+
+
+@jit
+def uniform(seed, stream, index):
+    """A uniform in [0, 1) (53 bits) that depends on ``(seed, stream, index)`` only."""
+    seed = np.uint64(seed)
+    k0 = seed & np.uint64(_MASK)
+    k1 = ((seed >> np.uint64(32)) ^ (np.uint64(stream) << np.uint64(24))) & np.uint64(_MASK)
+    index = np.uint64(index)
+    w0, w1, _, _ = philox4x32(index & np.uint64(_MASK), index >> np.uint64(32), np.uint64(0),
+                              np.uint64(0), k0, k1)
+    return float(((w0 << np.uint64(32)) | w1) >> np.uint64(11)) * 2.0**-53

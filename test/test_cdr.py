@@ -108,7 +108,7 @@ def test_bad_bytes_are_undecodable_and_the_node_rejects_them(data):
         conversions.decode_input('imu', data)
     node = Processor(load_config('default'), default_parameters(), cdr=True)
     step = node.process('imu', data, 123)
-    assert step == (UNDECODABLE, 123, None, None, None, None)  # a rejection as any other
+    assert step == (UNDECODABLE, 123, None, None, None, None, ())  # a rejection as any other
     assert node.rejected == {UNDECODABLE: 1} and node.last_reading is None
 
 

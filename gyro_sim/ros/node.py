@@ -157,6 +157,10 @@ class GyroNode(Node):
     def _validate(self, params: list[Parameter]) -> SetParametersResult:
         for param in params:
             reason = parameters.problem(param.name, param.value)
+            if not reason and param.name == 'output_rate' and param.value > 0 \
+                    and self.processor.stage is not None:
+                reason = ('output_rate must be 0 with output_data_rate_hz set (the output '
+                          "stage samples on the part's clock)")
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
@@ -218,16 +222,20 @@ class GyroNode(Node):
             if step.gap_s > self.params['max_gap']:
                 self._gaps += 1
                 self._longest_gap = max(self._longest_gap, step.gap_s)
-        self._track(step.reading)
-        if step.outputs is not None:
+        # the faults the part reports: its samples' with the output stage
+        for reading in ([s.reading for s in step.samples] if self.processor.stage is not None
+                        else [step.reading]):
+            self._track(reading)
+        published = step.published  # none, one or (the output stage) several
+        for _, outputs in published:
             # A publish costs about 0.1 ms even with no subscriber: unheard topics are skipped
             # (asking for the subscriber count per message would cost ~15 us each).
-            for pub, heard, out in zip(self._pubs, self._heard, step.outputs):
+            for pub, heard, out in zip(self._pubs, self._heard, outputs):
                 if heard:
                     pub.publish(out)
             self._outputs += 1
         if self._recorder is not None:
-            failure = self._recorder.record(topics.NODE_INPUTS[source][0], msg, step.outputs,
+            failure = self._recorder.record(topics.NODE_INPUTS[source][0], msg, published,
                                             received_ns, step.t_ns)
             if failure is not None:
                 self.get_logger().error(failure + '; the emulation goes on')

@@ -17,9 +17,18 @@ from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, Paramete
 if TYPE_CHECKING:  # only the node declares them: rclpy loads with it
     from rclpy.node import Node
 
-from gyro_sim.model.params import Config, Noise, Temperature, TEMPERATURE_RANGE
+from gyro_sim.model.params import (
+    Config,
+    DECIMATIONS,
+    MAX_CLOCK_PPM,
+    MAX_OUTPUT_DELAY_S,
+    Noise,
+    Output,
+    Temperature,
+    TEMPERATURE_RANGE,
+)
 from gyro_sim.model.simulate import MODELS
-from gyro_sim.ros.rules import TWIST_LINEAR_MODES, UP_AXES
+from gyro_sim.ros.rules import OUTPUT_PARAMETERS, output_parameters, TWIST_LINEAR_MODES, UP_AXES
 
 MAX_LEVER_ARM = 10.0  # m
 MIN_OUTPUT_RATE = 1e-3  # Hz: one output per 1000 s of stamps (smaller: a period beyond int64)
@@ -77,6 +86,30 @@ SPECS: dict[str, tuple[Any, int, str, bool, list | None]] = {
                    'noise seed of the part, 0 to 2^63 - 1: the same seed and inputs give the '
                    'same noise (a Monte Carlo runs a node per seed); default: noise.seed of the '
                    'configuration', True, None),
+    'output_data_rate_hz': (0.0, _D.PARAMETER_DOUBLE,
+                            "Hz: the part's samples on its own clock (output stage); 0 = one "
+                            'output per input; default: output.data_rate_hz of the configuration',
+                            True, _range(0.0, 1.0e6)),
+    'output_clock_ppm': (Output().clock_ppm, _D.PARAMETER_DOUBLE,
+                         "ppm: frequency error of the part's clock; default: output.clock_ppm",
+                         True, _range(-MAX_CLOCK_PPM, MAX_CLOCK_PPM)),
+    'output_decimation': (Output().decimation, _D.PARAMETER_STRING,
+                          f'{" or ".join(DECIMATIONS)}: integrate and dump over each output '
+                          'period, or the reading at each sample instant; default: '
+                          'output.decimation', True, None),
+    'output_high_pass_hz': (0.0, _D.PARAMETER_DOUBLE,
+                            'Hz: first-order output high-pass; 0 = none; default: '
+                            'output.high_pass_hz', True, _range(0.0, 1.0e6)),
+    'output_latency_s': (Output().latency_s, _D.PARAMETER_DOUBLE,
+                         's from the sample instant to its availability (stamped then); '
+                         'default: output.latency_s', True, _range(0.0, MAX_OUTPUT_DELAY_S)),
+    'output_stamp_jitter_s': (Output().stamp_jitter_s, _D.PARAMETER_DOUBLE,
+                              's rms jitter of the published stamp (seeded); default: '
+                              'output.stamp_jitter_s', True, _range(0.0, MAX_OUTPUT_DELAY_S)),
+    'output_drop_probability': (Output().drop_probability, _D.PARAMETER_DOUBLE,
+                                'probability that a sample is lost on the bus (seeded), '
+                                '0 to < 1; default: output.drop_probability', True,
+                                _range(0.0, 1.0)),
     'record': ('', _D.PARAMETER_STRING,
                'MCAP file to record the inputs and outputs to (rosbag2 layout; '
                'gyro-sim replay re-runs it); empty = no recording', True, None),
@@ -84,15 +117,17 @@ SPECS: dict[str, tuple[Any, int, str, bool, list | None]] = {
 #: The parameters that decide the outputs: a recording's ``gyro_sim/parameters`` record.
 RECORDED: tuple[str, ...] = tuple(name for name in SPECS if name != 'record')
 #: Parameters added after the first recordings: a bag without them ran at their default.
-ADDED_LATER: tuple[str, ...] = ('reset_on_gap', 'temperature_c', 'noise_seed')
+ADDED_LATER: tuple[str, ...] = ('reset_on_gap', 'temperature_c', 'noise_seed',
+                                 *OUTPUT_PARAMETERS)
 #: Parameters whose default is the configuration's (declared once it is loaded); their
 #: ``SPECS`` default is the shipped default configuration's.
-FROM_CONFIG: tuple[str, ...] = ('temperature_c', 'noise_seed')
+FROM_CONFIG: tuple[str, ...] = ('temperature_c', 'noise_seed', *OUTPUT_PARAMETERS)
 
 
 def config_defaults(config: Config) -> dict[str, Any]:
     """Return the defaults of ``FROM_CONFIG`` that ``config`` gives."""
-    return {'temperature_c': config.temperature.initial_c, 'noise_seed': config.noise.seed}
+    return {'temperature_c': config.temperature.initial_c, 'noise_seed': config.noise.seed,
+            **output_parameters(config)}
 
 
 def _declare(node: Node, specs: dict) -> None:
@@ -144,6 +179,10 @@ def problem(name: str, value: Any) -> str | None:
         return 'config_file must not be empty'
     if name == 'noise_seed' and value < 0:
         return f'noise_seed must be 0 to 2^63 - 1, got {value}'
+    if name == 'output_decimation' and value not in DECIMATIONS:
+        return f'output_decimation must be one of {", ".join(DECIMATIONS)}, got {value!r}'
+    if name == 'output_drop_probability' and not value < 1.0:
+        return f'output_drop_probability must be below 1, got {value}'
     return None
 
 

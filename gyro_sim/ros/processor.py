@@ -5,7 +5,10 @@ What ``gyro_node`` does with each input message: the node's core, with no transp
 rejections, the mounting, the time origin at the first accepted stamp, the time jumps, the
 output decimation, the covariances), runs one :class:`~gyro_sim.model.emulator.Emulator`
 step per accepted motion input (:class:`Admitted`) and returns the output messages the node
-publishes, built by :mod:`gyro_sim.ros.conversions`. A temperature input only sets the
+publishes, built by :mod:`gyro_sim.ros.conversions`. With the part's output stage
+(``output.data_rate_hz``, :class:`~gyro_sim.model.output.Stage`, docs/output.md) the model
+also runs to each sample instant and an input publishes the samples available by its time
+(:attr:`Step.samples`) instead of its own reading. A temperature input only sets the
 temperature the next motion input runs at (``Processor.temperature_c``, from the
 ``temperature_c`` parameter on). An input is either rejected (a :class:`Step` with its
 reason, counted in ``Processor.rejected``: bytes that do not decode too) or accepted.
@@ -22,6 +25,7 @@ gap beyond ``max_gap`` restarts with ``reset_on_gap``, always beyond
 
 from collections import Counter
 from collections.abc import Sequence
+from dataclasses import replace
 import math
 from typing import Any, NamedTuple, TYPE_CHECKING
 
@@ -29,6 +33,7 @@ import numpy as np
 
 from gyro_sim.model import noise
 from gyro_sim.model.emulator import Emulator, FAULTS, Reading, Readings
+from gyro_sim.model.output import Samples, Stage
 from gyro_sim.model.params import Config
 from gyro_sim.ros import rules
 
@@ -51,8 +56,23 @@ OTHER_LIMITS = {'imu': rules.MAX_INPUT_FORCE, 'twist': rules.MAX_INPUT_SPEED,
                 'twist_stamped': rules.MAX_INPUT_SPEED}
 
 
+class Sample(NamedTuple):
+    """An output sample of the part's output stage, published at an input (``Step.samples``)."""
+
+    t_ns: int                   # its stamp (ns): the sample instant, or the host's receipt
+    reading: Reading            # the sample (decimated, high-passed, saturated, quantized)
+    outputs: tuple              # (imu, tilt, quadrature, rate_error), messages or their CDR
+
+
 class Step(NamedTuple):
-    """What one input message did: rejected (``reason``) or accepted (``reading``)."""
+    """
+    What one input message did: rejected (``reason``) or accepted (``reading``).
+
+    Without the output stage an accepted input publishes ``outputs`` (one reading, at its
+    stamp); with it (``output.data_rate_hz``) ``outputs`` is None and the input publishes
+    the part's samples that became available by its time, ``samples`` (none, one or more).
+    :attr:`published` is both as ``(stamp, outputs)`` pairs.
+    """
 
     reason: str | None          # why it was rejected, None if accepted
     t_ns: int                   # its time: header stamp, or receive time for plain Twist
@@ -62,6 +82,14 @@ class Step(NamedTuple):
                                 # (``cdr=True``); None if rejected or
                                 # decimated; refilled on the next call: use them first
     jump_s: float | None = None  # the time jump (s, < 0 back) this input restarted at
+    samples: tuple[Sample, ...] = ()  # the output stage's samples published at this input
+
+    @property
+    def published(self) -> list[tuple[int, tuple]]:
+        """The outputs published at this input: ``(stamp_ns, outputs)`` in order."""
+        if self.outputs is not None:
+            return [(self.t_ns, self.outputs)]
+        return [(sample.t_ns, sample.outputs) for sample in self.samples]
 
 
 class Admitted(NamedTuple):
@@ -80,7 +108,7 @@ class Admitted(NamedTuple):
 class Published(NamedTuple):
     """What :meth:`Processor.process_samples` published: one row per output, in order."""
 
-    index: np.ndarray        # (m,) the input row of each output (rejected, decimated: none)
+    index: np.ndarray        # (m,) the input row each output is published at
     t_ns: np.ndarray         # (m,) their stamps (ns)
     readings: Readings       # the m readings published
     outputs: list | None     # the CDR of each output (``cdr=True``), else None
@@ -131,26 +159,46 @@ def _each(readings: Readings) -> list[Reading]:
                            faults.tolist(), model_i, model_q)]
 
 
-def _group(runs: list, emulator: Emulator, temperature_c: float, item) -> None:
+def _group(runs: list, emulator: Emulator, stage: Stage | None, temperature_c: float,
+           item) -> None:
     """Append ``item`` to the last run, unless restarted (another emulator) or reheated."""
-    if not runs or runs[-1][0] is not emulator or runs[-1][1] != temperature_c:
-        runs.append((emulator, temperature_c, []))
-    runs[-1][2].append(item)
+    if not runs or runs[-1][0] is not emulator or runs[-1][2] != temperature_c:
+        runs.append((emulator, stage, temperature_c, []))
+    runs[-1][3].append(item)
 
 
 def _run(emulator: Emulator, temperature_c: float, t: np.ndarray, w: np.ndarray,
-         f: np.ndarray) -> Readings:
+         f: np.ndarray, first: int = 0) -> Readings:
     """
     Run admitted inputs (one temperature) through ``emulator``; return their readings.
 
-    ``t`` (m,) s, ``w`` (m, 3), ``f`` (m, 3) in E. The first goes through ``update`` with the
-    temperature, exactly as one by one; the rest, at the temperature that leaves, through
+    ``t`` (m,) s, ``w`` (m, 3), ``f`` (m, 3) in E; ``first``: the row of the first input
+    (the rows before it: the output stage's sample instants before it). The first input goes
+    through ``update`` with the temperature, exactly as one by one; the rows before it, at
+    the temperature they ran at, and the rest, at the temperature that leaves, through
     ``Emulator.run`` (the same bits).
     """
-    head = as_readings([emulator.update(t[0], w[0], f[0], temperature_c=temperature_c)])
-    if len(t) == 1:
-        return head
-    return stack([head, emulator.run(t[1:], w[1:], f[1:])])
+    pieces = [emulator.run(t[:first], w[:first], f[:first])] if first else []
+    pieces.append(as_readings([emulator.update(t[first], w[first], f[first],
+                                               temperature_c=temperature_c)]))
+    if len(t) > first + 1:
+        pieces.append(emulator.run(t[first + 1:], w[first + 1:], f[first + 1:]))
+    return pieces[0] if len(pieces) == 1 else stack(pieces)
+
+
+def _staged(emulator: Emulator, stage: Stage, temperature_c: float, t_ns: np.ndarray,
+            w: np.ndarray, f: np.ndarray) -> tuple[Readings, Samples]:
+    """
+    Run admitted inputs (one temperature) through ``emulator`` and the output ``stage``.
+
+    ``t_ns`` (m,) their stamps, ``w``, ``f`` (m, 3) in E. The model runs to each sample
+    instant among them too (:meth:`Stage.split`). Returns the inputs' own readings and the
+    samples they publish (``Samples.at``: the input, 0 to m - 1).
+    """
+    rows = stage.split(t_ns, w, f)
+    readings = _run(emulator, temperature_c, rows.t_ns * 1e-9, rows.w, rows.f,
+                    int(rows.inputs[0]))
+    return _rows(readings, rows.inputs), stage.samples(rows, readings)
 
 
 class Processor:
@@ -165,10 +213,12 @@ class Processor:
             config = config.at_temperature(self.temperature_c)
         if params['noise_seed'] != config.noise.seed:
             config = config.with_seed(int(params['noise_seed']))
+        config = rules.with_output(config, params)
         self._config = config
         self._initial = initial
         self.params = params
         self.emulator = self._emulator(config)
+        self.stage = self._stage(config)
         self.apply(params)
         self._cdr = cdr
         self._output_messages = None  # made on first use (self._messages)
@@ -189,9 +239,24 @@ class Processor:
         return self._output_messages
 
     def _emulator(self, config: Config) -> Emulator:
-        """Return a new emulator of ``config`` at the initial state, with these parameters."""
+        """
+        Return a new emulator of ``config`` at the initial state, with these parameters.
+
+        With the output stage the readings are neither saturated nor quantized: the stage
+        does both once, on its samples (MODEL.md 9: decimation, then range, then LSB).
+        """
+        if config.output.data_rate_hz is not None:
+            config = replace(config, readout=replace(config.readout, resolution=0.0))
+            return Emulator(config, self.params['model'], initial=self._initial)
         return Emulator(config, self.params['model'],
                         rate_range=self.params['rate_range'] or math.inf, initial=self._initial)
+
+    def _stage(self, config: Config) -> Stage | None:
+        """Return a new output stage of ``config`` (None without ``output.data_rate_hz``)."""
+        if config.output.data_rate_hz is None:
+            return None
+        return Stage(config.output, config.readout.resolution,
+                     self.params['rate_range'] or math.inf, config.noise.seed)
 
     def warm_up(self, batch: bool = False) -> None:
         """
@@ -211,6 +276,11 @@ class Processor:
                 messages.fill(reading, k, 'warm_up', (1.0, 1.0))
         if batch:
             spare.run(np.arange(3, 6) * 1e-3, np.tile(still, (3, 1)), np.tile(level, (3, 1)))
+        stage = self._stage(self._config)
+        if stage is not None:  # its kernels, past two sample instants, on a spare of its own
+            t_ns = np.array([0, 2 * round(stage.period_s * 1e9)])
+            _staged(self._emulator(self._config), stage, self.temperature_c, t_ns,
+                    np.tile(still, (2, 1)), np.tile(level, (2, 1)))
 
     def restart(self) -> None:
         """
@@ -222,9 +292,10 @@ class Processor:
         (:func:`noise.restart_seed`): a new turn-on bias and new noise, not the first run's.
         """
         config = self._config
-        if config.noise.any:
+        if config.noise.any or config.output.stamp_jitter_s or config.output.drop_probability:
             config = config.with_seed(noise.restart_seed(config.noise.seed, self.time_jumps + 1))
         self.emulator = self._emulator(config)
+        self.stage = self._stage(config)
         self.mounting.reset_history()
         self._t0_ns = self._last_ns = self._last_out_ns = None
         self.time_jumps += 1
@@ -248,7 +319,10 @@ class Processor:
         self.params = params
         self.mounting = rules.Mounting(params['mounting_rpy'], params['lever_arm'],
                                              params['up_axis'], params['twist_linear'])
-        self.emulator.rate_range = params['rate_range'] or math.inf
+        if self.stage is None:
+            self.emulator.rate_range = params['rate_range'] or math.inf
+        else:
+            self.stage.rate_range = params['rate_range'] or math.inf
         rate = params['output_rate']
         self._out_period_ns = round(1e9 / rate) if rate > 0 else 0
 
@@ -284,6 +358,9 @@ class Processor:
         admitted = self._admit(source, fields, received_ns)
         if isinstance(admitted, Step):
             return admitted
+        if self.stage is not None:
+            return self._staged_steps(self.emulator, self.stage, admitted.temperature_c,
+                                      [admitted])[0]
         return self._step(admitted, self.emulator.update(
             admitted.t, admitted.w, admitted.f, temperature_c=admitted.temperature_c),
             self.emulator)
@@ -307,8 +384,14 @@ class Processor:
             if isinstance(admitted, Step):
                 steps[index] = admitted
             else:
-                _group(runs, self.emulator, admitted.temperature_c, (index, admitted))
-        for emulator, temperature_c, run in runs:
+                _group(runs, self.emulator, self.stage, admitted.temperature_c,
+                       (index, admitted))
+        for emulator, stage, temperature_c, run in runs:
+            if stage is not None:
+                for (index, _), step in zip(run, self._staged_steps(
+                        emulator, stage, temperature_c, [a for _, a in run])):
+                    steps[index] = step
+                continue
             readings = _run(emulator, temperature_c, np.array([a.t for _, a in run]),
                             np.array([a.w for _, a in run]), np.array([a.f for _, a in run]))
             rows = _each(readings)
@@ -350,23 +433,32 @@ class Processor:
         while start < len(t_ns):
             end = self._plain(t_ns, fine, start)
             if end > start:
-                _group(runs, self.emulator, self.temperature_c,
+                _group(runs, self.emulator, self.stage, self.temperature_c,
                        self._take(t_ns, w, f, start, end))
             if end < len(t_ns):  # a rejection or a restart: the rules input by input
                 reason = None if fine[end] else (rules.input_problem(
                     w[end], f[end], OTHER_LIMITS['imu']) or 'empty frame_id')
                 admitted = self._accept('imu', int(t_ns[end]), w[end], f[end], reason)
                 if not isinstance(admitted, Step):
-                    _group(runs, self.emulator, self.temperature_c, _Block(
+                    _group(runs, self.emulator, self.stage, self.temperature_c, _Block(
                         np.array([end]), t_ns[end:end + 1], np.array([admitted.t]),
                         admitted.w[None], admitted.f[None],
                         np.array([math.nan if admitted.gap_s is None else admitted.gap_s]),
                         np.array([admitted.due])))
             start = end + 1
         pieces, index, stamps, outputs = [], [], [], []
-        for emulator, temperature_c, blocks in runs:
+        for emulator, stage, temperature_c, blocks in runs:
             run = _Block(*(np.concatenate([block[k] for block in blocks])
                            for k in range(len(_Block._fields))))
+            if stage is not None:
+                readings, samples = _staged(emulator, stage, temperature_c, run.t_ns, run.w,
+                                            run.f)
+                self.last_reading = _each(_rows(readings, [-1]))[0]
+                pieces.append(samples.readings)
+                index.append(run.index[samples.at])
+                stamps.append(samples.stamp_ns)
+                outputs += [s.outputs for s in self._samples(emulator, stage, samples)]
+                continue
             readings = _run(emulator, temperature_c, run.t, run.w, run.f)
             self.last_reading = _each(_rows(readings, [-1]))[0]
             pieces.append(_rows(readings, run.due))
@@ -446,6 +538,38 @@ class Processor:
         return self._messages.fill_many(readings, np.array(t_ns, dtype=np.int64),
                                         self.params['frame_id'], np.array(variances))
 
+    def _staged_steps(self, emulator: Emulator, stage: Stage, temperature_c: float,
+                      run: list[Admitted]) -> list[Step]:
+        """Return the Steps of admitted inputs (one temperature) through the output stage."""
+        readings, samples = _staged(emulator, stage, temperature_c,
+                                    np.array([a.t_ns for a in run], dtype=np.int64),
+                                    np.array([a.w for a in run]), np.array([a.f for a in run]))
+        published: list[list[Sample]] = [[] for _ in run]
+        for at, sample in zip(samples.at.tolist(), self._samples(emulator, stage, samples)):
+            published[at].append(sample)
+        steps = []
+        for admitted, reading, mine in zip(run, _each(readings), published):
+            self.last_reading = reading
+            steps.append(Step(None, admitted.t_ns, admitted.gap_s, reading, None,
+                              None if admitted.jump_ns is None else admitted.jump_ns * 1e-9,
+                              tuple(mine)))
+        return steps
+
+    def _samples(self, emulator: Emulator, stage: Stage, samples: Samples) -> list[Sample]:
+        """Return the stage's ``samples`` as Samples, their outputs made (CDR with cdr)."""
+        rows = _each(samples.readings)
+        stamps = samples.stamp_ns.tolist()
+        if self._cdr:
+            outputs = self._encode(emulator, samples.readings, stamps,
+                                   [stage.period_s] * len(stamps), rows)
+        else:
+            variance = emulator.noise_variance(stage.period_s)
+            outputs = [self._messages.fill(reading, stamp, self.params['frame_id'],
+                                           rules.rate_variance(self.params['rate_stddev'],
+                                                               reading, variance))
+                       for reading, stamp in zip(rows, stamps)]
+        return [Sample(stamp, reading, out) for stamp, reading, out in zip(stamps, rows, outputs)]
+
     def _admit(self, source: str, fields: tuple, received_ns: int) -> Step | Admitted:
         """Apply the node's rules to one motion input's fields (:meth:`_accept`)."""
         t_ns, w, other, frame_id = fields
@@ -514,5 +638,9 @@ class Processor:
         return Step(None, t_ns, None, None, None)
 
     def imu(self, msg: 'Imu') -> tuple | None:
-        """Process one Imu input; return its output messages, None if rejected or decimated."""
+        """
+        Process one Imu input; return its output messages, None if rejected or decimated.
+
+        With the output stage always None: its samples are :meth:`process`'s ``Step.samples``.
+        """
         return self.process('imu', msg, 0).outputs

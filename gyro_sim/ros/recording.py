@@ -211,11 +211,14 @@ def _write_samples(writer: BagWriter, heat: Temperature | None, times_ns: np.nda
     if heat is not None:
         t_ns = int(times_ns[0])
         writer.write(topics.INPUT_TEMPERATURE, heat, t_ns, t_ns)
-    outputs = dict(zip(published.index.tolist(), published.outputs))
+    outputs: dict[int, list] = {}  # the input each output is published at (several: the stage)
+    for k, stamp, out in zip(published.index.tolist(), published.t_ns.tolist(),
+                             published.outputs):
+        outputs.setdefault(k, []).append((stamp, out))
     for k, t_ns in enumerate(times_ns.tolist()):
         writer.write(topics.INPUT_IMU, input_message(t_ns, rates[k], forces[k]), t_ns, t_ns)
-        if k in outputs:
-            write_outputs(writer, outputs[k], t_ns, t_ns)
+        for stamp, out in outputs.get(k, ()):
+            write_outputs(writer, out, t_ns, stamp)
 
 
 class Recorder:
@@ -231,14 +234,15 @@ class Recorder:
         self.writer = writer
         self.error: str | None = None
 
-    def record(self, topic: str, msg: Any, outputs: tuple | None, log_time: int,
+    def record(self, topic: str, msg: Any, published: list[tuple[int, tuple]], log_time: int,
                stamp: int) -> str | None:
         """
         Write an input (and its outputs, if any); return the error if this write failed.
 
         :param topic: the input's topic
         :param msg: the input message as received, or its CDR
-        :param outputs: the four output messages or their CDR, None when decimated
+        :param published: ``(stamp, outputs)`` of each output it published (``Step.published``:
+            none when decimated, several with the output stage), the four messages or CDR
         :param log_time: the receive time (ns)
         :param stamp: the input's time (ns)
         """
@@ -246,8 +250,8 @@ class Recorder:
             return None
         try:
             self.writer.write(topic, msg, log_time, stamp)
-            if outputs is not None:
-                write_outputs(self.writer, outputs, log_time, stamp)
+            for out_stamp, outputs in published:
+                write_outputs(self.writer, outputs, log_time, out_stamp)
         except OSError as error:
             self.error = (f'recording to {self.writer.path} stopped after '
                           f'{self.writer.message_count} messages: {error.strerror or error}')

@@ -100,15 +100,16 @@ def _flush(reader: BagReader, node: Processor, batch: list[BagMessage],
         if writer is not None:
             writer.write_serialized(message.topic, message.data, message.log_time,
                                     message.publish_time)
-        if step.outputs is None:
-            continue
-        readings.append(step.reading)
-        if writer is not None:
-            recording.write_outputs(writer, step.outputs, message.log_time, step.t_ns)
-        if check is not None:
-            for topic, output in zip(topics.OUTPUT_TOPICS, step.outputs):
-                check.add(topic, 1, message.publish_time,
-                          _output_values(None, None, output, topic == topics.OUTPUT_GYRO_IMU))
+        published = step.published  # none, one or (the output stage) several
+        readings += [step.reading] if step.outputs is not None \
+            else [sample.reading for sample in step.samples]
+        for stamp, outputs in published:
+            if writer is not None:
+                recording.write_outputs(writer, outputs, message.log_time, stamp)
+            if check is not None:
+                for topic, output in zip(topics.OUTPUT_TOPICS, outputs):
+                    check.add(topic, 1, stamp, _output_values(None, None, output,
+                                                              topic == topics.OUTPUT_GYRO_IMU))
     batch.clear()
 
 

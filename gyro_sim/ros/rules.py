@@ -7,11 +7,13 @@ messages to and from these. docs/node.md has the conventions.
 """
 
 import math
+from typing import Any
 
 import numpy as np
 
+from gyro_sim.errors import ConfigError
 from gyro_sim.model.emulator import Reading
-from gyro_sim.model.params import STANDARD_GRAVITY
+from gyro_sim.model.params import Config, STANDARD_GRAVITY
 
 UNSENSED_VARIANCE = 1.0e6  # (rad/s)^2: the E3 rate is not sensed
 # Inputs beyond these are not physical for a MEMS part on a vehicle: rejected, not simulated.
@@ -23,6 +25,43 @@ UP_AXES = {'+x': (1.0, 0.0, 0.0), '-x': (-1.0, 0.0, 0.0), '+y': (0.0, 1.0, 0.0),
 TWIST_LINEAR_MODES = ('gravity', 'differentiate')
 MODEL_RELATIVE_ERROR = 0.01  # the calibrated slow model's accuracy: within 1 % of the full model
 MIN_RATE_STDDEV = 1.0e-4  # rad/s
+#: The node parameters of the configuration's ``output`` section (the output stage), by key.
+OUTPUT_PARAMETERS = {f'output_{key}': key for key in (
+    'data_rate_hz', 'clock_ppm', 'decimation', 'high_pass_hz', 'latency_s', 'stamp_jitter_s',
+    'drop_probability')}
+#: The output parameters whose 0 stands for the configuration's null (a ROS double has none).
+OUTPUT_NULLS = ('output_data_rate_hz', 'output_high_pass_hz')
+
+
+def output_parameters(config: Config) -> dict[str, Any]:
+    """Return the node parameters that mirror ``config.output`` (null as 0)."""
+    values = {name: getattr(config.output, key) for name, key in OUTPUT_PARAMETERS.items()}
+    return {name: 0.0 if name in OUTPUT_NULLS and value is None else value
+            for name, value in values.items()}
+
+
+def with_output(config: Config, params: dict[str, Any]) -> Config:
+    """
+    Return ``config`` with the output stage the node parameters ``params`` ask for.
+
+    Parameters absent from ``params`` keep the configuration's. The stage decimates on the
+    part's clock, ``output_rate`` by input stamp: both at once is an error.
+
+    :raises ConfigError: naming the parameter, for a value the ``output`` section refuses
+    """
+    changes = {key: params[name] for name, key in OUTPUT_PARAMETERS.items() if name in params}
+    changes = {key: None if f'output_{key}' in OUTPUT_NULLS and value == 0 else value
+               for key, value in changes.items()}
+    if any(getattr(config.output, key) != value for key, value in changes.items()):
+        try:
+            config = config.with_output(**changes)
+        except ConfigError as error:
+            key = str(error).split(':')[0].removeprefix('output.')
+            raise ConfigError(f'parameter output_{key}: {error}') from None
+    if config.output.data_rate_hz is not None and params.get('output_rate', 0.0) > 0:
+        raise ConfigError('parameter output_rate: must be 0 with output_data_rate_hz set (the '
+                          "output stage samples on the part's clock)")
+    return config
 
 
 def input_problem(w, other, other_limit: float) -> str | None:

@@ -187,6 +187,7 @@ class Stage:
                                  fs=output.data_rate_hz)
             self._hp = (b, a, np.zeros((1, 2)))
         self._pending: Samples | None = None    # made, not yet available
+        self._none: Samples | None = None       # no sample (the readings' type, empty)
 
     def instant_ns(self, k: int) -> int:
         """Sample ``k``'s instant: ns since the time origin, on the part's clock."""
@@ -199,8 +200,10 @@ class Stage:
 
     def split(self, t_ns: np.ndarray, w: np.ndarray, f: np.ndarray) -> Rows:
         """
-        Return inputs ``t_ns`` (n,) int ns, increasing, ``w``, ``f`` (n, 3) with the sample
-        instants among them, linear between the inputs (from the last input given on).
+        Return the inputs with the sample instants among them.
+
+        ``t_ns`` (n,) int ns, increasing, ``w``, ``f`` (n, 3): the inputs; the instants'
+        rates and forces are linear between them (from the last input given before on).
         """
         if self._origin_ns is None:
             self._origin_ns = int(t_ns[0])
@@ -241,21 +244,34 @@ class Stage:
         """
         closes = rows.sample >= 0
         made = self._make(rows, readings, closes)
-        pending = made if self._pending is None else Samples(
-            *(np.concatenate([a, b]) for a, b in zip(self._pending[:3], made[:3])),
-            type(readings)(*(np.concatenate([a, b])
-                             for a, b in zip(self._pending.readings, made.readings))))
+        if made is None and self._pending is None:  # most inputs: none, nothing waiting
+            if self._none is None:
+                none = np.zeros(0, dtype=np.int64)
+                self._none = Samples(none, none, none, _take(readings, none))
+            return self._none
+        pending = self._pending if made is None else made if self._pending is None \
+            else Samples(*(np.concatenate([a, b]) for a, b in zip(self._pending[:3], made[:3])),
+                         type(readings)(*(np.concatenate([a, b]) for a, b in zip(
+                             self._pending.readings, made.readings))))
         t_in = rows.t_ns[rows.inputs]
         available = pending.at  # made with their availability (ns) in place of the input
         at = np.searchsorted(t_in, available, side='left')
         now = at < len(t_in)
+        if now.all():
+            self._pending = None
+            return Samples(at, pending.index, pending.stamp_ns + self._origin_ns,
+                           pending.readings)
         self._pending = Samples(*(field[~now] for field in pending[:3]),
                                 _take(pending.readings, ~now))
         return Samples(at[now], pending.index[now], pending.stamp_ns[now] + self._origin_ns,
                        _take(pending.readings, now))
 
-    def _make(self, rows: Rows, readings, closes: np.ndarray) -> Samples:
-        """The samples whose instants ``rows`` reach, ``at`` holding their availability."""
+    def _make(self, rows: Rows, readings, closes: np.ndarray) -> Samples | None:
+        """
+        Make the samples whose instants ``rows`` reach; ``at`` holds their availability.
+
+        None when ``rows`` reach no instant (the period's sums and faults carried on).
+        """
         names = [name for name in readings._fields if name not in ('t', 'faults')]
         if self.output.decimation == 'average':
             values = np.hstack([getattr(readings, name).reshape(len(rows.t_ns), -1)
@@ -263,7 +279,10 @@ class Stage:
             if self._acc is None:
                 self._acc = np.zeros(values.shape[1] + 1)
             previous = rows.t_ns[0] if self._last_row_ns is None else self._last_row_ns
-            weights = np.diff(rows.t_ns, prepend=previous) * 1e-9  # the interval each ends
+            weights = np.empty(len(rows.t_ns))  # the interval (s) each row ends
+            weights[0] = (rows.t_ns[0] - previous) * 1e-9
+            np.multiply(rows.t_ns[1:] - rows.t_ns[:-1], 1e-9, out=weights[1:])
+            self._last_row_ns = int(rows.t_ns[-1])
             out = np.empty((int(closes.sum()), values.shape[1]))
             integrate_and_dump(values, weights, closes, self._acc, out)
             faults = np.empty(len(out), dtype=np.int8)
@@ -273,12 +292,15 @@ class Stage:
                 if close:
                     faults[j], code, j = code, 0, j + 1
             self._faults = code
+            if not j:
+                return None
             widths = [getattr(readings, name).shape[1] for name in names]
             fields = dict(zip(names, np.split(out, np.cumsum(widths)[:-1], axis=1)))
         else:
+            if not closes.any():
+                return None
             fields = {name: getattr(readings, name)[closes] for name in names}
             faults = readings.faults[closes].copy()
-        self._last_row_ns = int(rows.t_ns[-1])
         rate = np.array(fields['rate'], dtype=float)
         if self._hp is not None and len(rate):
             b, a, zi = self._hp

@@ -198,7 +198,8 @@ def _staged(emulator: Emulator, stage: Stage, temperature_c: float, t_ns: np.nda
     rows = stage.split(t_ns, w, f)
     readings = _run(emulator, temperature_c, rows.t_ns * 1e-9, rows.w, rows.f,
                     int(rows.inputs[0]))
-    return _rows(readings, rows.inputs), stage.samples(rows, readings)
+    mine = readings if len(rows.inputs) == len(rows.t_ns) else _rows(readings, rows.inputs)
+    return mine, stage.samples(rows, readings)
 
 
 class Processor:

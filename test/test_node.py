@@ -451,6 +451,9 @@ def test_over_range_is_a_fault_outputs_saturate_and_diagnostics_go_error(harness
     ('up_axis:=up', 'up_axis'),
     ('record:=/no/such/directory/run.mcap', 'record'),
     ('noise_seed:=-1', 'noise_seed'),
+    ('output_decimation:=median', 'output_decimation'),
+    ('output_data_rate_hz:=500000.0', 'output_data_rate_hz'),  # beyond the demodulator's
+    ('output_high_pass_hz:=5.0', 'output_high_pass_hz'),  # without output_data_rate_hz
 ])
 def test_a_bad_parameter_at_start_is_one_clear_error_and_a_nonzero_exit(ros_env, arg, name):
     result = subprocess.run(_node_command('-p', arg), env=ros_env, cwd=REPO_ROOT,

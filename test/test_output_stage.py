@@ -13,6 +13,9 @@ import math
 import allantools
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
 from rclpy.serialization import serialize_message
 from scipy import signal, stats
 from sensor_msgs.msg import Temperature
@@ -362,12 +365,29 @@ def _node_samples(h, seconds: float, pace_s: float) -> tuple[list, np.ndarray]:
     return inputs, stamps, rates
 
 
+def _set_double(h, name: str, value: float):
+    """Ask the running gyro_node to set a double parameter; return its SetParametersResult."""
+    client = h.node.create_client(SetParameters, '/gyro_node/set_parameters')
+    try:
+        assert client.wait_for_service(timeout_sec=test_node.MATCH_TIMEOUT_S)
+        future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(
+            name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                            double_value=value))]))
+        assert h.spin_until(future.done, test_node.OUTPUT_TIMEOUT_S)
+        return future.result().results[0]
+    finally:
+        h.node.destroy_client(client)
+
+
 def test_the_node_publishes_200_samples_per_second_of_stamps_with_the_white_noise(
         harness, ros_env, tmp_path):
     ppm = 5000.0
     config = _noisy_config_file(tmp_path, data_rate_hz=200.0, clock_ppm=ppm)
     with test_node.gyro_node(ros_env, '-p', f'config_file:={config}'):
         inputs, stamps, rates = _node_samples(harness, 5.0, test_node.PACE_S)
+        refused = _set_double(harness, 'output_rate', 100.0)  # the stage has the clock
+        assert not refused.successful and 'output_data_rate_hz' in refused.reason
+        assert _set_double(harness, 'rate_stddev', 0.01).successful
     clock_hz = 200.0 * (1 + ppm * 1e-6)
     k = np.arange(len(stamps))
     grid = np.round((k + 1) * 1e9 / clock_hz).astype(np.int64)

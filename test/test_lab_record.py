@@ -19,6 +19,7 @@ from gyro_sim.lab.options import QUICK
 from gyro_sim.model import output
 from gyro_sim.model.params import config_from_dict
 from gyro_sim.resources import load_config
+from gyro_sim.ros import processor, recording
 
 
 def test_average_is_the_mean_of_each_periods_readings_stamped_at_its_end():
@@ -61,6 +62,34 @@ def test_a_record_has_whole_periods_from_the_first_after_the_settling():
     assert rec.input_rate == 800.0 and len(rec.t) == 400
     np.testing.assert_allclose(np.diff(rec.t), 1 / 200.0)
     assert rec.t[0] >= bench.settle_time(config)
+
+
+def _staged(lsb: float, **bus):
+    data = load_config('default').to_dict()
+    data['noise'].update({'rate_white': 1e-3, 'seed': 8})
+    data['readout'].update({'resolution': lsb})
+    data['output'] = {'data_rate_hz': 200.0, 'clock_ppm': 100.0, **bus}
+    return config_from_dict(data)
+
+
+def test_a_part_with_an_output_stage_is_recorded_through_it_at_its_own_rate():
+    lsb = 1e-4
+    config = _staged(lsb, stamp_jitter_s=1e-4, drop_probability=0.2)  # the bus: not the lab's
+    rec = bench.record(config, 2.0, 50.0, 4)  # the part's rate, not the 50 Hz asked for
+    assert rec.output_rate == 200.0 * (1 + 100e-6) and rec.input_rate == 4 * rec.output_rate
+    assert len(rec.t) == round(2.0 * rec.output_rate)  # no sample dropped
+    np.testing.assert_allclose(np.diff(rec.t), 1 / rec.output_rate, rtol=1e-6)  # ns grid
+    codes = rec.rate / lsb
+    np.testing.assert_allclose(codes, np.round(codes), atol=1e-9)  # the LSB after the average
+    # the node's samples of the same inputs, bit for bit
+    config = _staged(lsb)
+    n = round((bench.settle_time(config) + 2.0) * rec.output_rate + 1) * 4 + 2
+    t_ns = np.round(np.arange(n) * 1e9 / rec.input_rate).astype(np.int64)
+    w, f = bench.rest_inputs(n)
+    node = processor.Processor(config, recording.default_parameters(config))
+    published = node.process_samples(t_ns, w, f, 'base_link').readings
+    first = int(np.searchsorted(published.t, rec.t[0]))
+    assert published.rate[first:first + len(rec.t)].tobytes() == rec.rate.tobytes()
 
 
 @pytest.mark.slow

@@ -3,13 +3,15 @@ The test bench: the emulated part driven through input records, as a lab drives 
 
 :func:`record` records the slow model (the node's) lying flat and still at the part's output
 data rate, through the output stage's integrate-and-dump decimation
-(:func:`gyro_sim.model.output.average`) of readings taken ``oversampling`` times faster, in
-chunks so a progress bar can follow; :func:`run` runs any input record; :func:`noiseless` is
+(:func:`gyro_sim.model.output.average`) of readings taken ``oversampling`` times faster (a
+part with an output stage through that stage, at its own rate), in chunks so a progress bar
+can follow; :func:`run` runs any input record; :func:`noiseless` is
 the same part with every stochastic term off, for the deterministic tests (a lab averages
 the noise away; the emulator can simply leave it out).
 """
 
 from collections.abc import Callable
+from dataclasses import replace
 import math
 from typing import NamedTuple
 
@@ -85,10 +87,13 @@ def record(config: Config, duration: float, output_rate: float, oversampling: in
     The emulator reads at ``oversampling * output_rate``; each output period's readings are
     averaged (:func:`gyro_sim.model.output.average`, ``output.decimation: average``). The
     record starts with the first whole period after :func:`settle_time`, as a lab starts its
-    record after the warm-up.
+    record after the warm-up. A part with its own output stage (``output.data_rate_hz``) is
+    recorded through it instead (:func:`_staged_record`), at its own rate.
     """
     if oversampling < 1:
         raise ValueError(f'oversampling must be >= 1, got {oversampling!r}')
+    if config.output.data_rate_hz is not None:
+        return _staged_record(config, duration, oversampling, progress)
     period = 1.0 / output_rate
     input_rate = oversampling * output_rate
     skip = int(math.ceil(settle_time(config) * output_rate))
@@ -113,3 +118,37 @@ def record(config: Config, duration: float, output_rate: float, oversampling: in
             progress(stop / periods)
     return Record((skip + 1 + np.arange(periods - skip)) * period, np.concatenate(rates),
                   quadrature / (periods - skip), float(output_rate), float(input_rate))
+
+
+def _staged_record(config: Config, duration: float, oversampling: int,
+                   progress: Callable[[float], None] | None) -> Record:
+    """
+    :func:`record` of a part with an output stage: its samples, at its clock's rate.
+
+    The model reads at ``oversampling`` times the part's rate and the stage makes the
+    samples (decimation, high-pass, LSB after the decimation: ``docs/output.md``). The lab
+    reads the part, not a bus: no latency, jitter or drops.
+    """
+    part = replace(config.output, latency_s=0.0, stamp_jitter_s=0.0, drop_probability=0.0)
+    stage = output.Stage(part, config.readout.resolution, math.inf, config.noise.seed)
+    output_rate = stage.clock_hz
+    input_rate = oversampling * output_rate
+    skip = int(math.ceil(settle_time(config) * output_rate))
+    periods = skip + int(round(duration * output_rate))
+    emulator = Emulator(output.reading_config(config))
+    count = periods * oversampling + 2  # one input past the last instant
+    t, rates, quadrature = [], [], []
+    for start in range(0, count, CHUNK):
+        i = np.arange(start, min(start + CHUNK, count))
+        w, f = rest_inputs(len(i))
+        rows = stage.split(np.round(i * 1e9 / input_rate).astype(np.int64), w, f)
+        samples = stage.samples(rows, emulator.run(rows.t_ns * 1e-9, rows.w, rows.f)).readings
+        t.append(samples.t)
+        rates.append(samples.rate)
+        quadrature.append(samples.quadrature)
+        if progress is not None:
+            progress(i[-1] / count)
+    keep = slice(skip, periods)
+    return Record(np.concatenate(t)[keep], np.concatenate(rates)[keep],
+                  np.concatenate(quadrature)[keep].mean(axis=0), float(output_rate),
+                  float(input_rate))

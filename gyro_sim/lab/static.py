@@ -81,12 +81,14 @@ def static(config: Config, options: Options, bandwidth: float, shortest: float |
     fit's shortest cluster time, by default ``SHORTEST_PERIODS`` periods of ``bandwidth``.
     """
     shortest = SHORTEST_PERIODS / bandwidth if shortest is None else shortest
-    rate = options.output_rate or record_rate(bandwidth)
+    # a part with an output stage records at its own data rate (bench.record)
+    rate = config.output.data_rate_hz or options.output_rate or record_rate(bandwidth)
     oversampling = options.oversampling or readings_per_period(rate, bandwidth)
     rec = record(config, options.static_duration, rate, oversampling, progress)
     return StaticResult(options.static_duration, rec.output_rate, rec.input_rate,
-                        float(bandwidth), bool(rate < RATE_PER_BANDWIDTH * bandwidth),
+                        float(bandwidth), bool(rec.output_rate < RATE_PER_BANDWIDTH * bandwidth),
                         rec.rate.mean(axis=0), rec.rate.std(axis=0),
                         rec.quadrature,
-                        tuple(allan(rec.rate[:, k], rate, shortest) for k in (0, 1)),
-                        spectrum(rec.rate, rate, options.density_frequency))
+                        tuple(allan(rec.rate[:, k], rec.output_rate, shortest)
+                              for k in (0, 1)),
+                        spectrum(rec.rate, rec.output_rate, options.density_frequency))

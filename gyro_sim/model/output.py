@@ -17,6 +17,7 @@ density of the readings and, unlike taking every M-th reading, does not fold the
 between the output's Nyquist frequency and the input's into the output band.
 """
 
+from dataclasses import replace
 import math
 from typing import Any, NamedTuple
 
@@ -25,7 +26,7 @@ from scipy import signal
 
 from gyro_sim.model import rng
 from gyro_sim.model.jit import jit
-from gyro_sim.model.params import Output
+from gyro_sim.model.params import Config, Output
 
 #: Tolerance (in output periods) of the period a reading falls in: stamps that are whole
 #: multiples of the input interval, computed in floating point, land in the right period.
@@ -130,6 +131,18 @@ def _bus(seed, index, jitter, drop):
         drop[i] = rng.uniform(seed, rng.BUS_DROP, index[i])
 
 
+def reading_config(config: Config) -> Config:
+    """
+    Return the configuration the emulator of ``config``'s part reads with.
+
+    With the output stage (``output.data_rate_hz``) the LSB is the stage's, after the
+    decimation: the readings are not quantized. Without it, ``config`` itself.
+    """
+    if config.output.data_rate_hz is None:
+        return config
+    return replace(config, readout=replace(config.readout, resolution=0.0))
+
+
 class Rows(NamedTuple):
     """Inputs with the sample instants among them: what the emulator reads (m rows)."""
 
@@ -192,6 +205,11 @@ class Stage:
     def instant_ns(self, k: int) -> int:
         """Sample ``k``'s instant: ns since the time origin, on the part's clock."""
         return round((k + 1) * 1e9 / self._clock_hz)
+
+    @property
+    def clock_hz(self) -> float:
+        """The part's sample rate on the inputs' clock: ``data_rate_hz (1 + clock_ppm 1e-6)``."""
+        return self._clock_hz
 
     @property
     def period_s(self) -> float:
@@ -268,7 +286,9 @@ class Stage:
 
     def _make(self, rows: Rows, readings, closes: np.ndarray) -> Samples | None:
         """
-        Make the samples whose instants ``rows`` reach; ``at`` holds their availability.
+        Make the samples whose instants ``rows`` reach, not yet released.
+
+        ``at`` holds their availability and ``stamp_ns`` their stamp, both ns since the origin.
 
         None when ``rows`` reach no instant (the period's sums and faults carried on).
         """

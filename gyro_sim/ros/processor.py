@@ -25,7 +25,6 @@ gap beyond ``max_gap`` restarts with ``reset_on_gap``, always beyond
 
 from collections import Counter
 from collections.abc import Sequence
-from dataclasses import replace
 import math
 from typing import Any, NamedTuple, TYPE_CHECKING
 
@@ -33,7 +32,7 @@ import numpy as np
 
 from gyro_sim.model import noise
 from gyro_sim.model.emulator import Emulator, FAULTS, Reading, Readings
-from gyro_sim.model.output import Samples, Stage
+from gyro_sim.model.output import reading_config, Samples, Stage
 from gyro_sim.model.params import Config
 from gyro_sim.ros import rules
 
@@ -247,8 +246,7 @@ class Processor:
         does both once, on its samples (MODEL.md 9: decimation, then range, then LSB).
         """
         if config.output.data_rate_hz is not None:
-            config = replace(config, readout=replace(config.readout, resolution=0.0))
-            return Emulator(config, self.params['model'], initial=self._initial)
+            return Emulator(reading_config(config), self.params['model'], initial=self._initial)
         return Emulator(config, self.params['model'],
                         rate_range=self.params['rate_range'] or math.inf, initial=self._initial)
 

@@ -697,7 +697,8 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
 
     Sections ``device`` and ``drive`` (``../shared/MODEL.md`` 3a) are required,
     ``imperfections`` and ``calibration`` (section 8), ``noise``, ``readout`` and
-    ``temperature`` (section 9), ``output`` (section 12) optional; any other section or key is an error naming it.
+    ``temperature`` (section 9), ``output`` (section 12) optional; any other section or key
+    is an error naming it.
     """
     if not isinstance(data, dict):
         raise ConfigError(f'{source}: expected a mapping with sections device and drive')

@@ -81,7 +81,7 @@ def normals(seed, stream, index, out, sub=0):
 
 @jit
 def uniform(seed, stream, index):
-    """A uniform in [0, 1) (53 bits) that depends on ``(seed, stream, index)`` only."""
+    """Return a uniform in [0, 1) (53 bits) that depends on ``(seed, stream, index)`` only."""
     seed = np.uint64(seed)
     k0 = seed & np.uint64(_MASK)
     k1 = ((seed >> np.uint64(32)) ^ (np.uint64(stream) << np.uint64(24))) & np.uint64(_MASK)

@@ -234,6 +234,20 @@ def test_latency_jitter_and_drops_are_seeded_per_sample():
     assert len(other.t_ns) != kept or np.any(other.t_ns != published.t_ns)
 
 
+def test_a_restart_runs_the_bus_with_the_restarts_seed():
+    # a noiseless part whose bus jitters and drops: a looped record restarts at each pass
+    config = _part(data_rate_hz=200.0, stamp_jitter_s=1e-4, drop_probability=0.2)
+    one = _stamps(1001)
+    looped = np.concatenate([one, one])  # time goes back 1 s: a restart
+    published = _run(config, looped, np.zeros((2002, 3)))
+    first = published.t_ns[published.index < 1001]
+    second = published.t_ns[published.index >= 1001]
+    assert len(first) > 100 and len(second) > 100
+    assert len(first) != len(second) or np.any(first != second)  # not the first pass again
+    again = _run(config, one, np.zeros((1001, 3)))
+    np.testing.assert_array_equal(again.t_ns, first)  # the first pass is the run's own
+
+
 def test_integrate_and_dump_is_the_same_however_the_rows_are_split():
     rng = np.random.default_rng(1)
     values, weights = rng.normal(size=(50, 3)), rng.uniform(0.1, 1.0, 50)

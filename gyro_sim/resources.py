@@ -7,7 +7,8 @@ and under ``sys.prefix`` (a pip install). :func:`data_dir_candidates` and
 :func:`find_data_dir` locate a data folder of gyro_sim (``config``, ``bags``),
 :func:`share_dirs` the ``share`` folders of all installed packages (for ``.msg`` files),
 :func:`config_path` turns a shipped configuration's bare name into its file and
-:func:`load_config` reads it. No ROS module is imported; the model layer below
+:func:`load_config` reads it, :func:`load_device` reads a part's configuration or an
+assembly of parts. No ROS module is imported; the model layer below
 (:mod:`gyro_sim.model.params`) only ever receives a path.
 """
 
@@ -16,7 +17,8 @@ import os
 from pathlib import Path
 import sys
 
-from gyro_sim.model.params import Config, read_config
+from gyro_sim.model.assembly import Assembly, assembly_from_dict, is_assembly
+from gyro_sim.model.params import Config, config_from_dict, read_config, read_yaml
 
 PACKAGE_NAME = 'gyro_sim'
 #: The source checkout: the folder holding the ``gyro_sim`` package.
@@ -109,3 +111,23 @@ def config_path(name_or_path: str | Path | None = None,
 def load_config(name_or_path: str | Path | None = None) -> Config:
     """Read and validate a configuration: a YAML path, or the bare name of a shipped one."""
     return read_config(config_path(name_or_path))
+
+
+def load_device(name_or_path: str | Path | None = None) -> Config | Assembly:
+    """
+    Read and validate a part's configuration or an assembly (its top-level ``assembly:``).
+
+    An assembly's part ``config`` is a shipped name, or a path relative to the assembly file.
+    """
+    path = config_path(name_or_path)
+    data = read_yaml(path, 'configuration')
+    if not is_assembly(data):
+        return config_from_dict(data, source=str(path))
+
+    def part_config(reference: str) -> Config:
+        part = Path(reference)
+        if part.suffix and not part.is_absolute():
+            part = path.parent / part
+        return load_config(part)
+
+    return assembly_from_dict(data, str(path), part_config)

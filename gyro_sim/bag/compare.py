@@ -35,6 +35,12 @@ QUANTITIES: dict[str, tuple[str, ...]] = {
 }
 
 
+def quantities(output_topics: dict[str, str]) -> dict[str, tuple[str, ...]]:
+    """Return :data:`QUANTITIES` for outputs named like the node's (an assembly's: by suffix)."""
+    by_name = {topic.rsplit('/', 1)[1]: q for topic, q in QUANTITIES.items()}
+    return {topic: by_name[topic.rsplit('/', 1)[1]] for topic in output_topics}
+
+
 def output_values(msg: Imu | Vector3Stamped) -> np.ndarray:
     """Return the values of an output message that the check compares (SI)."""
     if isinstance(msg, Imu):
@@ -59,13 +65,15 @@ class TopicResult:
 class Check:
     """Recorded (side 0) and replayed (side 1) outputs, paired in order per topic."""
 
-    def __init__(self) -> None:
-        self._pending = {t: (deque(), deque()) for t in QUANTITIES}
-        self._counts = {t: [0, 0] for t in QUANTITIES}
-        self._identical = dict.fromkeys(QUANTITIES, 0)
-        self._stamp_mismatches = dict.fromkeys(QUANTITIES, 0)
-        self._deviation = {t: np.zeros(len(q)) for t, q in QUANTITIES.items()}
-        self._magnitude = {t: np.zeros(len(q)) for t, q in QUANTITIES.items()}
+    def __init__(self, topic_quantities: dict[str, tuple[str, ...]] | None = None) -> None:
+        #: Per output topic compared, the quantity of each value (default: the node's).
+        self.quantities = QUANTITIES if topic_quantities is None else topic_quantities
+        self._pending = {t: (deque(), deque()) for t in self.quantities}
+        self._counts = {t: [0, 0] for t in self.quantities}
+        self._identical = dict.fromkeys(self.quantities, 0)
+        self._stamp_mismatches = dict.fromkeys(self.quantities, 0)
+        self._deviation = {t: np.zeros(len(q)) for t, q in self.quantities.items()}
+        self._magnitude = {t: np.zeros(len(q)) for t, q in self.quantities.items()}
 
     def add(self, topic: str, side: int, stamp_ns: int, values: np.ndarray) -> None:
         """Add one output of ``topic``: recorded (``side`` 0) or replayed (1)."""
@@ -86,7 +94,7 @@ class Check:
     def scales(self) -> dict[str, float]:
         """Return each quantity's scale: its largest recorded magnitude."""
         scales: dict[str, float] = {}
-        for topic, quantities in QUANTITIES.items():
+        for topic, quantities in self.quantities.items():
             for quantity, magnitude in zip(quantities, self._magnitude[topic]):
                 scales[quantity] = max(scales.get(quantity, 0.0), float(magnitude))
         return scales
@@ -100,7 +108,7 @@ class Check:
         """
         scales = self.scales()
         results = {}
-        for topic, quantities in QUANTITIES.items():
+        for topic, quantities in self.quantities.items():
             recorded, replayed = self._counts[topic]
             deviation = self._deviation[topic]
             scale = np.array([scales[q] for q in quantities])

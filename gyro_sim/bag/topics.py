@@ -27,6 +27,17 @@ NODE_OUTPUT_NAMES: tuple[str, ...] = ('gyro/imu', 'gyro/tilt', 'gyro/quadrature'
 DIAGNOSTICS = '/diagnostics'
 
 
+def part_output_names(name: str) -> tuple[str, ...]:
+    """Return the outputs of an assembly's part ``name``: the node's, under ``gyro/<name>/``."""
+    return tuple(output.replace('gyro/', f'gyro/{name}/', 1) for output in NODE_OUTPUT_NAMES)
+
+
+def board_output_names(part_names: list[str]) -> tuple[str, ...]:
+    """Return an assembly's outputs, relative: the board's ``gyro/imu``, then each part's."""
+    return (NODE_OUTPUT_NAMES[0], *(topic for name in part_names
+                                    for topic in part_output_names(name)))
+
+
 def resolved(name: str) -> str:
     """Return a relative topic name resolved in the root namespace, as recorded."""
     return '/' + name
@@ -46,6 +57,13 @@ OUTPUT_TOPICS: dict[str, str] = {
     OUTPUT_RATE_ERROR: VECTOR3_STAMPED_TYPE,
 }
 ALL_TOPICS: dict[str, str] = {**INPUT_TOPICS, **OUTPUT_TOPICS}
+
+
+def board_output_topics(part_names: list[str]) -> dict[str, str]:
+    """Return an assembly's outputs as recorded, in the order of its outputs: topic -> type."""
+    kinds = [IMU_TYPE] + list(OUTPUT_TOPICS.values()) * len(part_names)
+    return dict(zip(map(resolved, board_output_names(part_names)), kinds))
+
 #: The inputs of an offline recording whose scenario has a temperature table.
 TEMPERATURE_INPUT_TOPICS: dict[str, str] = {**INPUT_TOPICS, INPUT_TEMPERATURE: TEMPERATURE_TYPE}
 #: Every input ``gyro_node`` records and replay re-runs, by source name: (topic, type).

@@ -18,10 +18,10 @@ import sys
 
 from gyro_sim.bag.compare import RELATIVE_TOLERANCE
 from gyro_sim.cli.report import print_check
-from gyro_sim.cli.samples import reading_table, write_csv
+from gyro_sim.cli.samples import board_header, board_table, reading_table, write_csv
 from gyro_sim.errors import GyroSimError
 from gyro_sim.progress import Progress
-from gyro_sim.ros import player, processor, replay
+from gyro_sim.ros import board, player, processor, replay
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -94,7 +94,10 @@ def run(args: argparse.Namespace) -> int:
     with Progress('replay') as progress:
         done = replay.replay(args.bag, _warn, out if out is not None and out.suffix == '.mcap'
                              else None, args.check, progress, f'gyro-sim replay {args.bag}')
-    if out is not None and out.suffix == '.csv':
+    if out is not None and out.suffix == '.csv' and isinstance(done.processor, board.Board):
+        write_csv(out, board_table(done.processor.collect(done.readings)), names=board_header(
+            [part.name for part in done.processor.assembly.parts]))
+    elif out is not None and out.suffix == '.csv':
         write_csv(out, reading_table(processor.as_readings(done.readings)))
     wall, duration = done.wall_s, done.duration_s
     factor = f'{duration / wall:.3g}' if wall > 0 else 'inf'

@@ -6,7 +6,9 @@ A row is what ``gyro_node`` publishes for one input (:data:`SENSED`: the rates o
 the model's own quantities beside them (:data:`MODEL`: the tilts and bounce, the true rate).
 A model-only run (``simulate --model-only``: no noise, no readout filter, no LSB) names its
 sensed columns ``ideal_*`` (:func:`header`), so that it cannot pass for the part's output.
-:func:`reading_table` arranges the readings, :func:`write_csv` writes them.
+:func:`reading_table` arranges the readings, :func:`write_csv` writes them. An assembly's CSV
+(:func:`board_header`, :func:`board_table`) has the board's rates after ``t``, then each
+part's columns with its name as a prefix (``xy.rate_1``).
 """
 
 from pathlib import Path
@@ -15,6 +17,7 @@ import numpy as np
 
 from gyro_sim.errors import GyroSimError
 from gyro_sim.model.emulator import FAULTS, Readings
+from gyro_sim.ros.board import BoardReadings
 
 #: What the node publishes, as read: (name, unit, meaning).
 SENSED = (
@@ -57,6 +60,24 @@ def header(model_only: bool = False) -> tuple[str, ...]:
                  for name, _, _ in COLUMNS)
 
 
+#: An assembly's own columns after ``t``: (name, unit, meaning).
+BOARD = tuple((f'rate_{axis}', 'rad/s', f"gyro/imu angular_velocity.{axis}: the board's {axis} "
+               'rate, as the part channel that reads it reads it') for axis in 'xyz')
+
+
+def board_header(part_names: list[str], model_only: bool = False) -> tuple[str, ...]:
+    """Return an assembly's column names: t, the board's rates, each part's prefixed."""
+    board = tuple(IDEAL + name if model_only else name for name, _, _ in BOARD)
+    return ('t', *board, *(f'{part}.{name}' for part in part_names
+                           for name in header(model_only)[1:]))
+
+
+def board_table(readings: BoardReadings) -> np.ndarray:
+    """Arrange an assembly's readings as the rows of its CSV (:func:`board_header`)."""
+    parts = [reading_table(part)[:, 1:] for part in readings.parts]
+    return np.column_stack([readings.parts[0].t, readings.rates, *parts])
+
+
 def reading_table(readings: Readings) -> np.ndarray:
     """
     Arrange readings as the rows of the CSV (the columns of :data:`COLUMNS`).
@@ -71,7 +92,8 @@ def reading_table(readings: Readings) -> np.ndarray:
                             readings.true_rate])
 
 
-def write_csv(path: Path, table: np.ndarray, model_only: bool = False) -> None:
+def write_csv(path: Path, table: np.ndarray, model_only: bool = False,
+              names: tuple[str, ...] | None = None) -> None:
     """
     Write the rows with a header line of column names, each number exact.
 
@@ -82,13 +104,16 @@ def write_csv(path: Path, table: np.ndarray, model_only: bool = False) -> None:
     :param path: the file to write
     :param table: rows as from :func:`reading_table`
     :param model_only: the rows are a model-only run's (:func:`header`)
+    :param names: the column names, if not :func:`header`'s (an assembly's)
     :raises GyroSimError: when the file cannot be written
     """
     import pyarrow
     from pyarrow import csv
 
-    names = header(model_only)
-    columns = {name: table[:, k].astype(np.int8) if name == FAULT_CODES[0] else table[:, k]
+    names = header(model_only) if names is None else names
+    faults = FAULT_CODES[0]
+    columns = {name: table[:, k].astype(np.int8)
+               if name == faults or name.endswith('.' + faults) else table[:, k]
                for k, name in enumerate(names)}
     try:
         with open(path, 'wb') as stream:

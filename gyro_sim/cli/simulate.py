@@ -7,7 +7,9 @@ of a :class:`~gyro_sim.ros.processor.Processor`, the node's own processing
 and faults, whatever ``--out`` is. ``--out run.csv`` writes a row per output, the columns
 of :data:`gyro_sim.cli.samples.COLUMNS`: the published numbers, bit for bit what ``gyro-sim
 replay`` of the recording writes, and the model's quantities beside them. ``--out run.mcap``
-writes the inputs and the outputs as a recording. ``--model-only`` runs the same way a part
+writes the inputs and the outputs as a recording. ``--config`` may name an assembly of parts
+(docs/assembly.md): the board's outputs and each part's, the CSV's columns
+:func:`gyro_sim.cli.samples.board_header`. ``--model-only`` runs the same way a part
 without noise and with an ideal readout (no filter, no LSB): its sensed CSV columns read
 ``ideal_*``. For full and cubic the sensed columns read ``nan`` until one drive period has
 elapsed (the demodulator averages over whole periods). The summary on stdout ends with the
@@ -24,14 +26,15 @@ import numpy as np
 
 from gyro_sim.bag import topics
 from gyro_sim.cli.options import add_config_argument
-from gyro_sim.cli.samples import COLUMNS, reading_table, write_csv
+from gyro_sim.cli.samples import board_header, board_table, COLUMNS, reading_table, write_csv
 from gyro_sim.errors import GyroSimError
 from gyro_sim.model import simulate, slow
+from gyro_sim.model.assembly import Assembly, BOARD_AXES
 from gyro_sim.model.emulator import FAULTS
 from gyro_sim.model.params import Config
 from gyro_sim.progress import Progress
-from gyro_sim.resources import load_config
-from gyro_sim.ros import processor, recording
+from gyro_sim.resources import load_device
+from gyro_sim.ros import board, processor, recording
 from gyro_sim.scenario import load_scenario, Scenario
 
 MODEL_NAMES = {
@@ -143,19 +146,20 @@ def _readout_text(part: Config, model_only: bool) -> str:
             + ', LSB ' + (f'{chain.resolution:g} rad/s' if chain.resolution else 'none'))
 
 
-def _processor(args: argparse.Namespace, part: Config, scenario: Scenario,
-               cdr: bool) -> processor.Processor:
+def _processor(args: argparse.Namespace, part: Config | Assembly, scenario: Scenario,
+               cdr: bool) -> processor.Processor | board.Board:
     """Return the node's processing of ``part``, its compiled steps loaded (on a copy)."""
     params = recording.default_parameters(part)
     params['model'] = args.model
     params['config_file'] = args.config
-    node = processor.Processor(part, params, initial=scenario.initial, cdr=cdr)
+    kind = board.Board if isinstance(part, Assembly) else processor.Processor
+    node = kind(part, params, initial=scenario.initial, cdr=cdr)
     node.warm_up(batch=True)
     return node
 
 
-def _feed(args: argparse.Namespace, part: Config, node: processor.Processor,
-          scenario: Scenario):
+def _feed(args: argparse.Namespace, part: Config | Assembly,
+          node: processor.Processor | board.Board, scenario: Scenario):
     """Give the node the scenario's samples (recorded with ``--out run.mcap``)."""
     times = np.arange(scenario.rows) / scenario.sample_rate
     times_ns = np.round(times * 1e9).astype(np.int64)
@@ -178,6 +182,55 @@ def _feed(args: argparse.Namespace, part: Config, node: processor.Processor,
         return recording.feed_samples(*samples, writer=writer, progress=progress)
 
 
+def _part_config(scenario: Scenario, config: Config) -> Config:
+    """Return ``config`` with the scenario's drive, at its start temperature, checked."""
+    config = scenario.apply_drive(config)
+    if scenario.temperature is not None:  # the part starts at the scenario's temperature
+        config = config.at_temperature(float(scenario.temperatures(np.zeros(1))[0]))
+    if config.drive.amplitude == 0:
+        raise GyroSimError(f'{scenario.source}: the drive is off; the part senses no rate '
+                           'without it (gyro-sim figures shows the undriven rotor)')
+    return config
+
+
+def _run_board(args: argparse.Namespace, scenario: Scenario, assembly: Assembly,
+               start: float) -> int:
+    """:func:`run` of an assembly: the board's outputs, then each part's summary."""
+    assembly = assembly.map_configs(lambda config: _part_config(scenario, config))
+    part = assembly.map_configs(Config.mechanics) if args.model_only else assembly
+    node = _processor(args, part, scenario, cdr=args.out is not None
+                      and args.out.suffix == '.mcap')
+    ready = time.perf_counter()
+    readings = _feed(args, part, node, scenario)
+    wall = time.perf_counter() - ready
+    names = [p.name for p in assembly.parts]
+    if args.out is not None and args.out.suffix == '.csv':
+        write_csv(args.out, board_table(readings), args.model_only,
+                  board_header(names, args.model_only))
+    rejected = sum(node.rejected.values())
+    print(f'model: {MODEL_NAMES[args.model]}')
+    print(f'assembly: {assembly.source}, {len(names)} parts')
+    print(f'scenario: {scenario.source}')
+    print(f'duration: {scenario.duration:g} s, {scenario.rows} inputs at '
+          f'{scenario.sample_rate:g} Hz, {len(readings.t_ns)} board outputs'
+          + (f' ({rejected} inputs rejected: {dict(node.rejected)})' if rejected else '')
+          + (f' -> {args.out}' if args.out is not None else ''))
+    if len(readings.t_ns):
+        print(f'board at t = {readings.parts[0].t[-1]:.6g} s (rad/s):')
+        for k, axis in enumerate(BOARD_AXES):
+            print(f'  {axis}: {readings.rates[-1, k]:.6g} '
+                  f'({assembly.channel_name(k)})')
+    for p, parts_readings in zip(part.parts, readings.parts):
+        print(f'part {p.name} (config {p.config.source}, seed {p.seed}):')
+        print(f'readout: {_readout_text(p.config, args.model_only)}')
+        for line in summary_lines(p.config, reading_table(parts_readings), args.model):
+            print('  ' + line)
+    factor = f'{scenario.duration / wall:.3g}' if wall > 0 else 'inf'
+    print(f'time: {wall:.3g} s wall for {scenario.duration:g} s simulated (real-time factor '
+          f'{factor}); setup {ready - start:.3g} s (calibration, compilation)')
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """
     Simulate the scenario, write the CSV or the recording if asked, print the summary.
@@ -187,13 +240,12 @@ def run(args: argparse.Namespace) -> int:
     """
     start = time.perf_counter()
     scenario = load_scenario(args.scenario)
-    config = scenario.apply_drive(load_config(args.config))
-    if scenario.temperature is not None:  # the part starts at the scenario's temperature
-        config = config.at_temperature(float(scenario.temperatures(np.zeros(1))[0]))
+    device = load_device(args.config)
+    if isinstance(device, Assembly):  # a board: each part as a single part would run
+        _check_out(args.out)
+        return _run_board(args, scenario, device, start)
+    config = _part_config(scenario, device)
     _check_out(args.out)
-    if config.drive.amplitude == 0:
-        raise GyroSimError(f'{scenario.source}: the drive is off; the part senses no rate '
-                           'without it (gyro-sim figures shows the undriven rotor)')
     part = config.mechanics() if args.model_only else config
     node = _processor(args, part, scenario, cdr=args.out is not None
                       and args.out.suffix == '.mcap')

@@ -147,6 +147,26 @@ def _template(frame_id: str, doubles: np.ndarray) -> tuple[bytearray, int]:
     return out, body
 
 
+def _rows(template: bytearray, stamps_ns: np.ndarray, fields) -> list[bytes]:
+    """
+    Return copies of ``template`` stamped ``stamps_ns`` (n,), with ``fields`` written in.
+
+    ``fields``: ``(offset, values)`` pairs, ``values`` (n, k) doubles written at ``offset``
+    of each copy; filled as arrays, the same bytes as packing each copy.
+    """
+    stamps = np.asarray(stamps_ns, dtype=np.int64)
+    n = len(stamps)
+    sec, nanosec = np.divmod(stamps, 1_000_000_000)
+    block = np.tile(np.frombuffer(template, np.uint8), (n, 1))
+    block[:, 4:8] = sec.astype('<i4').view(np.uint8).reshape(n, 4)
+    block[:, 8:12] = nanosec.astype('<u4').view(np.uint8).reshape(n, 4)
+    for offset, values in fields:
+        values = np.ascontiguousarray(values, dtype='<f8').reshape(n, -1)
+        block[:, offset:offset + 8 * values.shape[1]] = values.view(np.uint8)
+    data, size = block.tobytes(), block.shape[1]
+    return [data[k:k + size] for k in range(0, n * size, size)]
+
+
 class OutputEncoder:
     """
     The CDR of the four outputs for one ``frame_id``, written into fixed templates.
@@ -193,21 +213,10 @@ class OutputEncoder:
 
         The same bytes as n calls of :meth:`encode`; the rows are filled as arrays.
         """
-        stamps = np.asarray(stamps_ns, dtype=np.int64)
-        n = len(stamps)
-        sec, nanosec = np.divmod(stamps, 1_000_000_000)
-        stamp = np.empty((n, 8), np.uint8)
-        stamp[:, :4] = sec.astype('<i4').view(np.uint8).reshape(n, 4)
-        stamp[:, 4:] = nanosec.astype('<u4').view(np.uint8).reshape(n, 4)
+        n = len(stamps_ns)
 
         def rows(template: bytearray, fields) -> list[bytes]:
-            block = np.tile(np.frombuffer(template, np.uint8), (n, 1))
-            block[:, 4:12] = stamp
-            for offset, values in fields:
-                values = np.ascontiguousarray(values, dtype='<f8').reshape(n, -1)
-                block[:, offset:offset + 8 * values.shape[1]] = values.view(np.uint8)
-            data, size = block.tobytes(), block.shape[1]
-            return [data[k:k + size] for k in range(0, n * size, size)]
+            return _rows(template, stamps_ns, fields)
 
         variance = np.asarray(rate_variance, dtype=float).reshape(n, 2)
         zeros = np.zeros((n, 1))
@@ -216,3 +225,27 @@ class OutputEncoder:
                 rows(self._vector, ((self._xyz, tilt),)),
                 rows(self._vector, ((self._xyz, np.hstack([quadrature, zeros])),)),
                 rows(self._vector, ((self._xyz, np.hstack([rate_error, zeros])),)))
+
+
+class BoardImuEncoder:
+    """
+    The CDR of an assembly's ``gyro/imu`` for one ``frame_id``: three rates, 3x3 covariance.
+
+    ``imu_template``: the CDR of an output Imu, for its constant fields (orientation and
+    linear acceleration not provided), as :class:`OutputEncoder` takes it.
+    """
+
+    def __init__(self, imu_template: bytes, frame_id: str) -> None:
+        _, _, body = _header(imu_template)
+        _need(imu_template, body + 8 * IMU_DOUBLES)
+        self.frame_id = frame_id
+        self._imu, body = _template(frame_id, np.frombuffer(imu_template, '<f8', IMU_DOUBLES,
+                                                            body))
+        self._rate = body + 8 * IMU_ANGULAR_VELOCITY
+        self._covariance = body + 8 * IMU_ANGULAR_VELOCITY_COVARIANCE
+
+    def encode_many(self, stamps_ns: np.ndarray, rates: np.ndarray,
+                    covariance: np.ndarray) -> list[bytes]:
+        """Return the CDR of n messages: ``rates`` (n, 3) rad/s, ``covariance`` (n, 9)."""
+        return _rows(self._imu, stamps_ns, ((self._rate, rates),
+                                            (self._covariance, covariance)))

@@ -207,3 +207,24 @@ class OutputBytes:
         return list(zip(*self._encoder.encode_many(
             stamps_ns, rate, readings.tilt, readings.quadrature,
             rate - readings.true_rate[:, :2], rate_variances)))
+
+
+class BoardBytes:
+    """
+    The CDR of an assembly's ``gyro/imu``: the board's three rates and their 3x3 covariance.
+
+    REP 145: ``angular_velocity_covariance`` row-major, the rates' error covariance
+    (:meth:`gyro_sim.model.assembly.Assembly.board_covariance`); orientation and linear
+    acceleration not provided, as the part's ``gyro/imu``.
+    """
+
+    def __init__(self) -> None:
+        self._template = serialize_message(OutputMessages().imu)
+        self._encoder: cdr.BoardImuEncoder | None = None
+
+    def fill_many(self, stamps_ns: np.ndarray, frame_id: str, rates: np.ndarray,
+                  covariance: np.ndarray) -> list[bytes]:
+        """Return the CDR of one message per row: ``rates`` (n, 3), ``covariance`` (n, 9)."""
+        if self._encoder is None or self._encoder.frame_id != frame_id:
+            self._encoder = cdr.BoardImuEncoder(self._template, frame_id)
+        return self._encoder.encode_many(stamps_ns, rates, covariance)

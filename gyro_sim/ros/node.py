@@ -5,9 +5,11 @@ Messages in (``substrate/imu``, ``substrate/twist``, ``substrate/twist_stamped``
 ``substrate/temperature``), one
 :meth:`Processor.process <gyro_sim.ros.processor.Processor.process>` step each, messages out
 (``gyro/imu``, ``gyro/tilt``, ``gyro/quadrature``, ``gyro/rate_error``; names in
-:mod:`gyro_sim.bag.topics`), ``/diagnostics`` at 1 Hz (rejections, gaps, faults, real-time
-factor, the drive's stability, time jumps), an optional recording (``record``,
-:mod:`gyro_sim.ros.recording`; a failing disk stops it, not the node). A backward jump of the
+:mod:`gyro_sim.bag.topics`; an assembly of parts, :mod:`gyro_sim.ros.board`: the board's
+``gyro/imu`` and each part's outputs under ``gyro/<name>/``), ``/diagnostics`` at 1 Hz
+(rejections, gaps, faults, real-time factor, the drive's stability, time jumps), an
+optional recording (``record``, :mod:`gyro_sim.ros.recording`; a failing disk stops it, not
+the node). A backward jump of the
 ROS clock (``use_sim_time``, a looping bag) restarts the emulation, as a jump of the input
 stamps does (:mod:`gyro_sim.ros.processor`).
 ``main()`` spins rclpy's ``EventsExecutor`` with ``spin_once`` and handles SIGINT and SIGTERM
@@ -44,9 +46,10 @@ from sensor_msgs.msg import Imu, Temperature
 from gyro_sim.bag import topics
 from gyro_sim.errors import ConfigError, GyroSimError
 from gyro_sim.model import slow, stability
+from gyro_sim.model.assembly import Assembly
 from gyro_sim.model.emulator import Reading
-from gyro_sim.resources import load_config
-from gyro_sim.ros import conversions, parameters, processor, recording
+from gyro_sim.resources import load_device
+from gyro_sim.ros import board, conversions, parameters, processor, recording
 from gyro_sim.ros.dds_env import apply_loopback_default, DISCOVERY_RANGE_VAR, LOOPBACK_RANGE
 
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -71,18 +74,26 @@ class GyroNode(Node):
         parameters.declare(self)
         values = _checked(parameters.values(self))
         try:
-            self.config = load_config(values['config_file'])
+            self.device = load_device(values['config_file'])  # a part, or an assembly
         except ConfigError as error:
             raise ConfigError(f'parameter config_file: {error}') from None
-        parameters.declare_from_config(self, self.config)  # temperature_c, noise_seed
+        # temperature_c, noise_seed
+        parameters.declare_from_config(self, recording.device_defaults(self.device))
         values = _checked(parameters.values(self))
         # The processing of each input, shared with the offline tools (one code path).
         # Inputs arrive and outputs leave as CDR bytes (raw subscriptions, bytes published):
         # rclpy's message objects cost more than the model step (docs/performance.md).
-        self.processor = processor.Processor(self.config, values, cdr=True)
+        if isinstance(self.device, Assembly):  # one Processor per part (docs/assembly.md)
+            self.processor = board.Board(self.device, values, cdr=True)
+            self.configs = [part.config for part in self.device.parts]
+            self._part_names = [f'{part.name}: ' for part in self.device.parts]
+        else:
+            self.processor = processor.Processor(self.device, values, cdr=True)
+            self.configs = [self.device]
+            self._part_names = ['']
         self.params = values
         self.processor.warm_up()
-        self._last_reading: Reading | None = None
+        self._last_readings: tuple[Reading, ...] = ()
         self._inputs: Counter[str] = Counter()
         self._outputs = 0
         self._gaps = 0
@@ -93,22 +104,31 @@ class GyroNode(Node):
         self._latency_ns: deque[int] = deque(maxlen=LATENCY_WINDOW)
         self._max_latency_ns = 0
         self._window = [0.0, 0]  # simulated s, callback ns since the last diagnostics
-        self._validity = slow.validity(self.config, 0.0, 0.0)
-        # Floquet stability of the tilts at the configured drive (~0.6 s, once per config)
-        self._stability = stability.operating_point(self.config)
-        if not self._stability.stable or self._stability.touches_down:
-            self.get_logger().warning(f'config {values["config_file"]}: '
-                                      f'{self._stability.message}')
+        self._validity = self._validities()
+        # Floquet stability of the tilts at the configured drive (~0.6 s, once per config);
+        # an assembly's diagnostics report its first part that is not stable, else its first
+        self._stability = None
+        for name, config in zip(self._part_names, self.configs):
+            found = stability.operating_point(config)
+            if not found.stable or found.touches_down:
+                self.get_logger().warning(f'config {values["config_file"]}: {name}'
+                                          f'{found.message}')
+                self._stability = self._stability or found
+        self._stability = self._stability or stability.operating_point(self.configs[0])
 
         # Whether each output has a subscriber, kept up to date by the publishers' matched
         # events (polling get_subscription_count at 10 Hz grew the process by 3 MB an hour).
-        self._heard = [False] * len(topics.NODE_OUTPUT_NAMES)
+        names, kinds = topics.NODE_OUTPUT_NAMES, (Imu, Vector3Stamped, Vector3Stamped,
+                                                  Vector3Stamped)
+        if isinstance(self.device, Assembly):  # the board's gyro/imu, each part's outputs
+            names = topics.board_output_names([part.name for part in self.device.parts])
+            kinds = (Imu, *kinds * len(self.device.parts))
+        self._heard = [False] * len(names)
         self._pubs = tuple(
             self.create_publisher(kind, topic, conversions.OUTPUT_QOS,
                                   event_callbacks=PublisherEventCallbacks(
                                       matched=lambda info, k=k: self._on_matched(k, info)))
-            for k, (kind, topic) in enumerate(zip((Imu, Vector3Stamped, Vector3Stamped,
-                                                   Vector3Stamped), topics.NODE_OUTPUT_NAMES)))
+            for k, (kind, topic) in enumerate(zip(kinds, names)))
         self._diag_pub = self.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         inputs = topics.NODE_INPUT_NAMES
         self.create_subscription(Imu, inputs['imu'], self._on_imu, conversions.INPUT_QOS,
@@ -136,9 +156,9 @@ class GyroNode(Node):
         path = values['record']
         try:
             return recording.Recorder(recording.open_recording(
-                path, self.config, {name: values[name] for name in parameters.RECORDED},
+                path, self.device, {name: values[name] for name in parameters.RECORDED},
                 np.zeros(6), f'gyro_node --ros-args -p record:={path}',
-                dict(topics.NODE_INPUTS.values())))
+                dict(topics.NODE_INPUTS.values())), recording.output_topics(self.device))
         except OSError as error:
             raise ConfigError(f'parameter record: cannot write {path} '
                               f'({error.strerror or error})') from None
@@ -218,7 +238,7 @@ class GyroNode(Node):
             if step.gap_s > self.params['max_gap']:
                 self._gaps += 1
                 self._longest_gap = max(self._longest_gap, step.gap_s)
-        self._track(step.reading)
+        self._track(step)
         if step.outputs is not None:
             # A publish costs about 0.1 ms even with no subscriber: unheard topics are skipped
             # (asking for the subscriber count per message would cost ~15 us each).
@@ -240,28 +260,37 @@ class GyroNode(Node):
     def _on_matched(self, index: int, info: QoSPublisherMatchedInfo) -> None:
         self._heard[index] = info.current_count > 0
 
-    def _track(self, reading: Reading | None) -> None:
-        if reading is None:  # a temperature input: no reading of its own
+    def _track(self, step: processor.Step | board.BoardStep) -> None:
+        readings = step.readings if isinstance(step, board.BoardStep) else (
+            None if step.reading is None else (step.reading,))
+        if readings is None:  # a temperature input: no reading of its own
             return
-        previous = self._last_reading.faults if self._last_reading else ()
-        for fault in reading.faults:
-            if fault not in previous:
-                self._fault_events[fault] += 1
-                self.get_logger().error(f'sensor fault: {fault}',
-                                        throttle_duration_sec=WARN_THROTTLE_S)
-        self._last_reading = reading
-        w1, w2, w3 = reading.true_rate.tolist()
-        self._max_rate = max(self._max_rate, abs(w1), abs(w2), abs(w3))
-        self._max_tilt = max(self._max_tilt, math.hypot(*reading.tilt[:2].tolist()))
+        for k, reading in enumerate(readings):
+            previous = self._last_readings[k].faults if self._last_readings else ()
+            for fault in reading.faults:
+                if fault not in previous:
+                    self._fault_events[self._part_names[k] + fault] += 1
+                    self.get_logger().error(f'sensor fault: {self._part_names[k]}{fault}',
+                                            throttle_duration_sec=WARN_THROTTLE_S)
+            w1, w2, w3 = reading.true_rate.tolist()
+            self._max_rate = max(self._max_rate, abs(w1), abs(w2), abs(w3))
+            self._max_tilt = max(self._max_tilt, math.hypot(*reading.tilt[:2].tolist()))
+        self._last_readings = readings
+
+    def _validities(self) -> list[str]:
+        """Return why the slow model may be inaccurate here, for each part (its name first)."""
+        return [name + reason for name, config in zip(self._part_names, self.configs)
+                for reason in slow.validity(config, self._max_rate, self._max_tilt)]
 
     # diagnostics ------------------------------------------------------------------------
 
     def _publish_diagnostics(self) -> None:
-        self._validity = slow.validity(self.config, self._max_rate, self._max_tilt)
+        self._validity = self._validities()
         simulated, callback_ns = self._window
         self._window = [0.0, 0]
         factor = simulated / (callback_ns * 1e-9) if callback_ns else None
-        faults = self._last_reading.faults if self._last_reading else ()
+        faults = [name + fault for name, reading in zip(self._part_names, self._last_readings)
+                  for fault in reading.faults]
         latencies = np.array(self._latency_ns) * 1e-3 if self._latency_ns else np.zeros(1)
         values = {
             'model': self.params['model'],

@@ -33,7 +33,8 @@ _D = ParameterType
 # name: (default, type, description, read_only, floating-point range or None)
 SPECS: dict[str, tuple[Any, int, str, bool, list | None]] = {
     'config_file': ('default', _D.PARAMETER_STRING,
-                    'device configuration: a YAML path or a shipped name (default, kanso2004)',
+                    'device configuration: a YAML path or a shipped name (default, kanso2004),'
+                    ' or an assembly of parts (board3)',
                     True, None),
     'model': ('slow', _D.PARAMETER_STRING,
               f'gyroscope model: {", ".join(MODELS)} (slow keeps up in real time)', True, None),

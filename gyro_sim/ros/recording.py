@@ -3,8 +3,9 @@ A recording of the node: the metadata that lets it re-run, its topics, its outpu
 
 :func:`open_recording` starts an MCAP file in rosbag2's layout with the records
 ``gyro_sim/parameters`` and ``gyro_sim/config``; :func:`recorded_setup` reads them back;
-:func:`write_outputs` writes the four outputs of one reading; :func:`feed_samples` gives a
-:class:`~gyro_sim.ros.processor.Processor` samples as Imu inputs (and, with a temperature
+:func:`write_outputs` writes the outputs of one reading; :func:`feed_samples` gives a
+:class:`~gyro_sim.ros.processor.Processor` (or an assembly's
+:class:`~gyro_sim.ros.board.Board`) samples as Imu inputs (and, with a temperature
 history, Temperature inputs) and returns what it publishes, recording both if asked (what
 ``gyro-sim simulate`` runs, to a CSV or a recording); :class:`Recorder` is the live node's
 recording, which stops, rather than the node, when the disk is full. The MCAP I/O itself is
@@ -23,9 +24,11 @@ import yaml
 from gyro_sim import __version__
 from gyro_sim.bag import topics
 from gyro_sim.errors import ConfigError
+from gyro_sim.model.assembly import Assembly, assembly_from_dict
 from gyro_sim.model.emulator import Readings
 from gyro_sim.model.params import Config, config_from_dict
 from gyro_sim.ros import parameters
+from gyro_sim.ros.board import Board, BoardPublished, BoardReadings
 from gyro_sim.ros.processor import as_readings, Processor, Published, stack
 
 if TYPE_CHECKING:  # rclpy, the messages and the MCAP I/O load where a message or file is made
@@ -37,27 +40,47 @@ if TYPE_CHECKING:  # rclpy, the messages and the MCAP I/O load where a message o
 INPUT_FRAME = 'base_link'  # frame_id of the substrate inputs offline recordings write
 
 
-def default_parameters(config: Config | None = None) -> dict[str, Any]:
+def device_defaults(device: Config | Assembly) -> Config:
+    """
+    Return the configuration the node parameters of ``FROM_CONFIG`` default to.
+
+    An assembly's: its first part's temperature (the board has one), noise seed 0 (each
+    part's seed is its own, in the assembly).
+    """
+    if isinstance(device, Config):
+        return device
+    return device.parts[0].config.with_seed(0)
+
+
+def default_parameters(config: Config | Assembly | None = None) -> dict[str, Any]:
     """Return the node's parameters that decide its outputs, at their defaults (``config``'s)."""
     params = {name: parameters.SPECS[name][0] for name in parameters.RECORDED}
     if config is not None:
-        params.update(parameters.config_defaults(config))
+        params.update(parameters.config_defaults(device_defaults(config)))
     return params
 
 
-def open_recording(path, config: Config, params: dict[str, Any], initial: np.ndarray,
-                   recorded_by: str,
+def output_topics(device: Config | Assembly) -> dict[str, str]:
+    """Return the outputs of a part or of an assembly as recorded: topic -> type, in order."""
+    if isinstance(device, Config):
+        return topics.OUTPUT_TOPICS
+    return topics.board_output_topics([part.name for part in device.parts])
+
+
+def open_recording(path, config: Config | Assembly, params: dict[str, Any],
+                   initial: np.ndarray, recorded_by: str,
                    input_topics: dict[str, str] = topics.INPUT_TOPICS) -> BagWriter:
     """
     Start a recording: the metadata records that let it re-run, and the node's topics.
 
     Record ``gyro_sim/parameters`` holds each node parameter of ``parameters.RECORDED``
     (``record`` itself is not) as JSON; ``gyro_sim/config``
-    the configuration as YAML (``config``), its ``source``, the ``initial`` state (JSON),
+    the configuration as YAML (``config``; an assembly's as ``assembly``, its parts'
+    configurations inline), its ``source``, the ``initial`` state (JSON),
     the gyro_sim version and ``recorded_by``.
 
     :param path: the ``.mcap`` file to write
-    :param config: the configuration simulated (drive included)
+    :param config: the configuration simulated (drive included), or the assembly
     :param params: the node's parameters
     :param initial: the SI initial state (alpha, alpha_rate, beta, beta_rate, z, z_rate)
     :param recorded_by: what made the recording (e.g. the command line)
@@ -73,7 +96,8 @@ def open_recording(path, config: Config, params: dict[str, Any], initial: np.nda
         writer.add_metadata(topics.PARAMETERS_RECORD, {
             name: json.dumps(params[name]) for name in parameters.RECORDED})
         writer.add_metadata(topics.CONFIG_RECORD, {
-            'config': yaml.safe_dump(config.to_dict(), sort_keys=False),
+            'config' if isinstance(config, Config) else 'assembly':
+                yaml.safe_dump(config.to_dict(), sort_keys=False),
             'source': config.source,
             'initial': json.dumps([float(x) for x in initial]),
             'gyro_sim_version': __version__,
@@ -81,7 +105,7 @@ def open_recording(path, config: Config, params: dict[str, Any], initial: np.nda
         })
         for topic, type_name in input_topics.items():
             writer.add_topic(topic, type_name, qos_profile_sensor_data)
-        for topic, type_name in topics.OUTPUT_TOPICS.items():
+        for topic, type_name in output_topics(config).items():
             writer.add_topic(topic, type_name, conversions.OUTPUT_QOS)
     except BaseException:
         writer.close()
@@ -89,15 +113,20 @@ def open_recording(path, config: Config, params: dict[str, Any], initial: np.nda
     return writer
 
 
-def write_outputs(writer: BagWriter, outputs: tuple, log_time: int, stamp: int) -> None:
-    """Write the four outputs of one reading (messages or CDR), published at their ``stamp``."""
-    for topic, msg in zip(topics.OUTPUT_TOPICS, outputs):
+def write_outputs(writer: BagWriter, outputs: tuple, log_time: int, stamp: int,
+                  output_names: dict[str, str] = topics.OUTPUT_TOPICS) -> None:
+    """
+    Write the outputs of one reading (messages or CDR), published at their ``stamp``.
+
+    ``output_names``: their topics, in order (an assembly's: :func:`output_topics`).
+    """
+    for topic, msg in zip(output_names, outputs):
         writer.write(topic, msg, log_time, stamp)
 
 
-def recorded_setup(reader: BagReader) -> tuple[Config, dict[str, Any], np.ndarray]:
+def recorded_setup(reader: BagReader) -> tuple[Config | Assembly, dict[str, Any], np.ndarray]:
     """
-    Return the configuration, node parameters and SI initial state a recording holds.
+    Return the configuration (or assembly), node parameters and SI initial state recorded.
 
     Call it once the reader has passed the metadata records (after the first message).
 
@@ -111,8 +140,10 @@ def recorded_setup(reader: BagReader) -> tuple[Config, dict[str, Any], np.ndarra
                            ' (not a gyro_sim recording, or its start is damaged)')
     try:
         record = meta[topics.CONFIG_RECORD]
-        config = config_from_dict(yaml.safe_load(record['config']),
-                                  source=f'{reader.path} ({record.get("source", "recorded")})')
+        source = f'{reader.path} ({record.get("source", "recorded")})'
+        config = (assembly_from_dict(yaml.safe_load(record['assembly']), source)
+                  if 'assembly' in record else
+                  config_from_dict(yaml.safe_load(record['config']), source=source))
         initial = np.array(json.loads(record['initial']), dtype=float)
         params = {k: json.loads(v) for k, v in meta[topics.PARAMETERS_RECORD].items()}
         defaults = default_parameters(config)
@@ -160,10 +191,10 @@ def temperature_message(t_ns: int, temperature_c: float,
 FEED_BATCH = 4096
 
 
-def feed_samples(node: Processor, times_ns: np.ndarray, rates: np.ndarray,
+def feed_samples(node: Processor | Board, times_ns: np.ndarray, rates: np.ndarray,
                  forces: np.ndarray, temperatures: np.ndarray | None = None,
                  writer: BagWriter | None = None,
-                 progress: Callable[[float], None] | None = None) -> Readings:
+                 progress: Callable[[float], None] | None = None) -> Readings | BoardReadings:
     """
     Give the node samples as Imu inputs received at their stamps; return what it publishes.
 
@@ -179,7 +210,7 @@ def feed_samples(node: Processor, times_ns: np.ndarray, rates: np.ndarray,
     :param temperatures: (n,) deg C or None
     :param writer: the recording to write, None for none
     :param progress: called with the fraction done
-    :returns: the readings of the published outputs, in order
+    :returns: the readings of the published outputs, in order (a board's: BoardReadings)
     """
     n = len(times_ns)
     pieces = []
@@ -197,16 +228,21 @@ def feed_samples(node: Processor, times_ns: np.ndarray, rates: np.ndarray,
                                          forces[start:stop], INPUT_FRAME)
         if writer is not None:
             _write_samples(writer, heat, times_ns[start:stop], rates[start:stop],
-                           forces[start:stop], published)
+                           forces[start:stop], published,
+                           node.output_topics if isinstance(node, Board)
+                           else topics.OUTPUT_TOPICS)
         pieces.append(published.readings)
         start = stop
         if progress is not None:
             progress(start / n)
+    if isinstance(node, Board):
+        return node.stack(pieces)
     return stack(pieces) if pieces else as_readings([])
 
 
 def _write_samples(writer: BagWriter, heat: Temperature | None, times_ns: np.ndarray,
-                   rates: np.ndarray, forces: np.ndarray, published: Published) -> None:
+                   rates: np.ndarray, forces: np.ndarray, published: Published | BoardPublished,
+                   output_names: dict[str, str]) -> None:
     """Write a batch of :func:`feed_samples`: its Temperature input, each input, its outputs."""
     if heat is not None:
         t_ns = int(times_ns[0])
@@ -215,7 +251,7 @@ def _write_samples(writer: BagWriter, heat: Temperature | None, times_ns: np.nda
     for k, t_ns in enumerate(times_ns.tolist()):
         writer.write(topics.INPUT_IMU, input_message(t_ns, rates[k], forces[k]), t_ns, t_ns)
         if k in outputs:
-            write_outputs(writer, outputs[k], t_ns, t_ns)
+            write_outputs(writer, outputs[k], t_ns, t_ns, output_names)
 
 
 class Recorder:
@@ -227,8 +263,10 @@ class Recorder:
     replays as a truncated bag), nothing more is written and ``error`` says why.
     """
 
-    def __init__(self, writer: BagWriter) -> None:
+    def __init__(self, writer: BagWriter,
+                 output_names: dict[str, str] = topics.OUTPUT_TOPICS) -> None:
         self.writer = writer
+        self.output_names = output_names  # the outputs' topics, in order
         self.error: str | None = None
 
     def record(self, topic: str, msg: Any, outputs: tuple | None, log_time: int,
@@ -238,7 +276,7 @@ class Recorder:
 
         :param topic: the input's topic
         :param msg: the input message as received, or its CDR
-        :param outputs: the four output messages or their CDR, None when decimated
+        :param outputs: the output messages or their CDR, None when decimated
         :param log_time: the receive time (ns)
         :param stamp: the input's time (ns)
         """
@@ -247,7 +285,7 @@ class Recorder:
         try:
             self.writer.write(topic, msg, log_time, stamp)
             if outputs is not None:
-                write_outputs(self.writer, outputs, log_time, stamp)
+                write_outputs(self.writer, outputs, log_time, stamp, self.output_names)
         except OSError as error:
             self.error = (f'recording to {self.writer.path} stopped after '
                           f'{self.writer.message_count} messages: {error.strerror or error}')

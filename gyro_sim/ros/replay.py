@@ -21,20 +21,27 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import Imu
 
 from gyro_sim.bag import topics
-from gyro_sim.bag.compare import Check, output_values
+from gyro_sim.bag.compare import Check, output_values, quantities
 from gyro_sim.bag.reader import BagError, BagMessage, BagReader
 from gyro_sim.bag.writer import BagWriter
+from gyro_sim.model.assembly import Assembly
 from gyro_sim.model.emulator import Reading
 from gyro_sim.ros import cdr, conversions, recording
+from gyro_sim.ros.board import Board, BoardStep
 from gyro_sim.ros.processor import Processor
 
 #: Inputs run through the model at once (``Processor.process_many``).
 BATCH = 4096
 
 
-def check_message(reader: BagReader, message: BagMessage) -> None:
-    """Raise BagError for a message replay cannot use: no schema, another type or encoding."""
-    expected = topics.REPLAYED_TOPICS[message.topic]
+def check_message(reader: BagReader, message: BagMessage,
+                  replayed: dict[str, str] = topics.REPLAYED_TOPICS) -> None:
+    """
+    Raise BagError for a message replay cannot use: no schema, another type or encoding.
+
+    ``replayed``: the node's topics (topic -> type; an assembly's outputs differ).
+    """
+    expected = replayed[message.topic]
     if message.type_name is None:
         raise BagError(f'{reader.path}: topic {message.topic} has no schema (expected '
                        f'{expected})')
@@ -85,8 +92,8 @@ def _decode_many(reader: BagReader, messages: list[BagMessage]) -> list[tuple]:
             for k, m in enumerate(messages)]
 
 
-def _flush(reader: BagReader, node: Processor, batch: list[BagMessage],
-           writer: BagWriter | None, check: Check | None, readings: list[Reading]) -> None:
+def _flush(reader: BagReader, node: Processor | Board, batch: list[BagMessage],
+           writer: BagWriter | None, check: Check | None, readings: list) -> None:
     """
     Run a batch of inputs through the node's processor; write and compare what they give.
 
@@ -96,20 +103,27 @@ def _flush(reader: BagReader, node: Processor, batch: list[BagMessage],
     fields = _decode_many(reader, batch)
     steps = node.process_many([(topics.INPUT_SOURCES[m.topic], values, m.log_time)
                                for m, values in zip(batch, fields)])
+    outputs = _output_topics(node)
     for message, step in zip(batch, steps):
         if writer is not None:
             writer.write_serialized(message.topic, message.data, message.log_time,
                                     message.publish_time)
         if step.outputs is None:
             continue
-        readings.append(step.reading)
+        readings.append(step._replace(outputs=None) if isinstance(step, BoardStep)
+                        else step.reading)
         if writer is not None:
-            recording.write_outputs(writer, step.outputs, message.log_time, step.t_ns)
+            recording.write_outputs(writer, step.outputs, message.log_time, step.t_ns, outputs)
         if check is not None:
-            for topic, output in zip(topics.OUTPUT_TOPICS, step.outputs):
+            for (topic, kind), output in zip(outputs.items(), step.outputs):
                 check.add(topic, 1, message.publish_time,
-                          _output_values(None, None, output, topic == topics.OUTPUT_GYRO_IMU))
+                          _output_values(None, None, output, kind == topics.IMU_TYPE))
     batch.clear()
+
+
+def _output_topics(node: Processor | Board) -> dict[str, str]:
+    """Return the outputs of ``node`` as recorded, in order: topic -> type."""
+    return node.output_topics if isinstance(node, Board) else topics.OUTPUT_TOPICS
 
 
 @dataclass
@@ -117,9 +131,9 @@ class Replayed:
     """What a replay did."""
 
     reader: BagReader           # the bag read (message_count, complete)
-    processor: Processor        # the node's state after the last input (rejected counts)
+    processor: Processor | Board  # the node's state after the last input (rejected counts)
     inputs: int                 # input messages fed
-    readings: list[Reading]     # the reading of every output
+    readings: list              # the reading of every output (a board's: its BoardStep)
     wall_s: float               # wall time of the replay
     duration_s: float           # stamps of the last input minus the first
     check: Check = field(default_factory=Check)  # filled when asked to compare
@@ -137,7 +151,8 @@ def replay(bag: Path, warn: Callable[[str], None], out_mcap: Path | None = None,
     reader = BagReader(bag, warn)
     node = writer = None
     check = Check()
-    readings: list[Reading] = []
+    replayed = topics.REPLAYED_TOPICS
+    readings: list[Reading | BoardStep] = []
     skipped: set[str] = set()
     inputs = 0
     first_ns = last_ns = None
@@ -148,21 +163,26 @@ def replay(bag: Path, warn: Callable[[str], None], out_mcap: Path | None = None,
             if progress is not None and reader.position != position:  # a new chunk
                 position = reader.position
                 progress(position / max(reader.size, 1))
-            if message.topic not in topics.REPLAYED_TOPICS:
+            # an assembly's part outputs are under /gyro/<name>/: set up at them too
+            if node is None and (message.topic in replayed
+                                 or message.topic.startswith('/gyro/')):
+                config, params, initial = recording.recorded_setup(reader)
+                node = (Board if isinstance(config, Assembly) else Processor)(
+                    config, params, initial, cdr=True)
+                replayed = {**dict(topics.NODE_INPUTS.values()), **_output_topics(node)}
+                check = Check(quantities(_output_topics(node)))
+                if out_mcap is not None:
+                    writer = recording.open_recording(out_mcap, config, params, initial,
+                                                      recorded_by,
+                                                      dict(topics.NODE_INPUTS.values()))
+            if message.topic not in replayed:
                 if message.topic not in skipped:
                     skipped.add(message.topic)
                     warn(f'{bag}: skipping topic {message.topic} ({message.type_name}): not '
                          'an input or output of gyro_node')
                 continue
-            check_message(reader, message)
-            if node is None:
-                config, params, initial = recording.recorded_setup(reader)
-                node = Processor(config, params, initial, cdr=True)
-                if out_mcap is not None:
-                    writer = recording.open_recording(out_mcap, config, params, initial,
-                                                      recorded_by,
-                                                      dict(topics.NODE_INPUTS.values()))
-            if message.topic in topics.OUTPUT_TOPICS:
+            check_message(reader, message, replayed)
+            if message.topic not in topics.INPUT_SOURCES:
                 if compare:
                     check.add(message.topic, 0, message.publish_time, _output_values(
                         reader, message, message.data, message.type_name == topics.IMU_TYPE))

@@ -12,6 +12,7 @@ import numpy as np
 
 from gyro_sim.model.emulator import Reading
 from gyro_sim.model.params import STANDARD_GRAVITY
+from gyro_sim.model.rotation import rpy_matrix
 
 UNSENSED_VARIANCE = 1.0e6  # (rad/s)^2: the E3 rate is not sensed
 # Inputs beyond these are not physical for a MEMS part on a vehicle: rejected, not simulated.
@@ -41,18 +42,6 @@ def input_problem(w, other, other_limit: float) -> str | None:
     if max(map(abs, values[:3])) > MAX_INPUT_RATE or max(map(abs, values[3:])) > other_limit:
         return 'absurd magnitude'
     return None
-
-
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """Return ``Rz(yaw) Ry(pitch) Rx(roll)``: the columns are E's axes in the input frame."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array([
-        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-        [-sp, cp * sr, cp * cr],
-    ])
 
 
 class Mounting:

@@ -1,0 +1,244 @@
+"""
+An assembly of parts as the node, simulate and replay run it (gyro_sim.ros.board).
+
+The real motion: the Xsens MT recording in /work/shared/data (50 Hz, 19 s; its README),
+converted to Imu inputs as that README says. The board's parts must read what each part
+reads alone with the same configuration, seed and the rotated inputs; the node over DDS on
+loopback must publish what the offline board computes for the inputs it received.
+"""
+
+import csv
+import math
+from pathlib import Path
+
+from geometry_msgs.msg import Vector3Stamped
+import numpy as np
+import pytest
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu
+import yaml
+
+from gyro_sim import cli, resources
+from gyro_sim.bag import topics
+from gyro_sim.bag.reader import BagReader
+from gyro_sim.errors import ConfigError
+from gyro_sim.model.assembly import assembly_from_dict
+from gyro_sim.ros import cdr, conversions, recording
+from gyro_sim.ros.board import Board, pair_by_stamp, part_parameters
+from gyro_sim.ros.processor import Processor
+from test_node import gyro_node, Harness, imu_msg
+
+XSENS = Path('/work/shared/data/xsens_mt_50hz.txt')
+XSENS_RATE_HZ = 50.0
+BASE_NS = 1_700_000_000 * 10**9
+
+
+def xsens_inputs() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the recording's stamps (ns), rates (rad/s) and specific forces (m/s^2)."""
+    data = np.loadtxt(XSENS, comments='//', skiprows=5)  # the header line of column names
+    counter = data[:, 0]
+    t_ns = BASE_NS + np.round((counter - counter[0]) / XSENS_RATE_HZ * 1e9).astype(np.int64)
+    return t_ns, data[:, 4:7], data[:, 1:4]
+
+
+def board3_parameters(**changes) -> dict:
+    params = recording.default_parameters(resources.load_device('board3'))
+    params.update(changes)
+    return params
+
+
+@pytest.fixture(scope='module')
+def board3():
+    return resources.load_device('board3')
+
+
+def test_the_board_on_real_motion_reads_what_each_part_reads_alone(board3):
+    t_ns, w, f = xsens_inputs()
+    assert len(t_ns) > 900 and np.abs(w).max() > 1.0  # real motion, not a still record
+    params = board3_parameters(mounting_rpy=[0.1, -0.2, 0.3], lever_arm=[0.02, 0.0, 0.01])
+    board = Board(board3, params).process_samples(t_ns, w, f, 'imu')
+    assert len(board.index) == len(t_ns)
+    for k, part in enumerate(board3.parts):
+        alone = Processor(part.config, part_parameters(board3, k, params)).process_samples(
+            t_ns, w, f, 'imu')
+        for field in alone.readings._fields:
+            np.testing.assert_array_equal(getattr(board.readings.parts[k], field),
+                                          getattr(alone.readings, field))
+    sensed = board.readings.rates
+    np.testing.assert_array_equal(sensed[:, :2], board.readings.parts[0].rate)
+    np.testing.assert_array_equal(sensed[:, 2], board.readings.parts[1].rate[:, 0])
+
+
+def test_the_board_errors_equal_each_part_alone_fed_the_inputs_rotated_by_hand(board3):
+    t_ns, w, f = xsens_inputs()
+    data = board3.to_dict()
+    for part in data['assembly']['parts']:
+        part['position'] = [0.0, 0.0, 0.0]  # rotations only: the inputs turned by hand
+    data['assembly']['misalignment_rpy'] = [0.01, -0.02, 0.015]
+    assembly = assembly_from_dict(data, 'test')
+    params = board3_parameters()
+    board = Board(assembly, params).process_samples(t_ns, w, f, 'imu')
+    board_error = board.readings.rates - w @ assembly.sensing_matrix().T
+    for axis, (k, channel) in enumerate(assembly.axes):
+        part = assembly.parts[k]
+        turned = assembly.part_rotation(k).T  # v_E = (M P)^T v_board
+        alone = Processor(part.config, {**params, 'noise_seed': part.seed}).process_samples(
+            t_ns, w @ turned.T, f @ turned.T, 'imu')
+        error = alone.readings.rate[:, channel] - alone.readings.true_rate[:, channel]
+        # The inputs differ in their last bits (the board composes its rotation through
+        # roll, pitch and yaw): 1e-12 rad/s is 1e-11 of the largest rate, above that
+        # rounding and far below the errors themselves (a few 1e-3 rad/s and up).
+        np.testing.assert_allclose(board_error[:, axis], error, rtol=0, atol=1e-12)
+        assert np.abs(error).max() > 1e-3
+
+
+def test_pairing_by_stamp_leaves_out_what_a_part_dropped_and_pairs_runs_after_a_restart():
+    a = np.array([1, 2, 3, 4, 2, 3, 5])   # a restart at the jump back to 2
+    b = np.array([1, 3, 4, 2, 3, 4, 5])   # dropped 2 in the first run, has 4 in the second
+    rows_a, rows_b = pair_by_stamp([a, b])
+    np.testing.assert_array_equal(a[rows_a], [1, 3, 4, 2, 3, 5])
+    np.testing.assert_array_equal(b[rows_b], [1, 3, 4, 2, 3, 5])
+    np.testing.assert_array_equal(rows_b, [0, 1, 2, 3, 4, 6])
+
+
+def test_the_board_gyro_imu_has_the_three_rates_and_the_channels_variances(board3):
+    t_ns, w, f = xsens_inputs()
+    n = 200
+    board = Board(board3, board3_parameters(), cdr=True)
+    published = board.process_samples(t_ns[:n], w[:n], f[:n], 'imu')
+    names = list(board.output_topics)
+    assert names == ['/gyro/imu', '/gyro/xy/imu', '/gyro/xy/tilt', '/gyro/xy/quadrature',
+                     '/gyro/xy/rate_error', '/gyro/z/imu', '/gyro/z/tilt', '/gyro/z/quadrature',
+                     '/gyro/z/rate_error']
+    for row in (0, n - 1):
+        outputs = published.outputs[row]
+        assert len(outputs) == len(names)
+        board_imu = cdr.imu_rate_values(outputs[0])
+        xy, z = cdr.imu_rate_values(outputs[1]), cdr.imu_rate_values(outputs[5])
+        np.testing.assert_array_equal(board_imu[:3], [xy[0], xy[1], z[0]])
+        np.testing.assert_array_equal(board_imu[3:].reshape(3, 3),
+                                      np.diag([xy[3], xy[7], z[3]]))
+        assert xy[11] == z[11] == 1e6  # each part: E3 not sensed
+
+
+def test_a_nonzero_noise_seed_is_refused_each_part_has_its_own(board3):
+    with pytest.raises(ConfigError, match='^parameter noise_seed: an assembly'):
+        Board(board3, board3_parameters(noise_seed=7))
+
+
+def _xsens_scenario(tmp_path: Path) -> Path:
+    """Write the first 4 s of the recording as a scenario (tables at its samples, 1 kHz)."""
+    t_ns, w, f = xsens_inputs()
+    t = (t_ns - t_ns[0]) * 1e-9
+    keep = t <= 4.0
+    path = tmp_path / 'xsens.yaml'
+    path.write_text(yaml.safe_dump({
+        'duration': 4.0, 'sample_rate': 1000,
+        'inputs': {'angular_velocity': [{'t': float(s), 'value': v.tolist()}
+                                        for s, v in zip(t[keep], w[keep])],
+                   'specific_force': [{'t': float(s), 'value': v.tolist()}
+                                      for s, v in zip(t[keep], f[keep])]}}))
+    return path
+
+
+def test_simulate_an_assembly_to_csv_and_mcap_and_the_recording_replays_bit_for_bit(
+        tmp_path, capsys):
+    scenario = _xsens_scenario(tmp_path)
+    assert cli.main(['simulate', str(scenario), '--config', 'board3',
+                     '--out', str(tmp_path / 'run.csv')]) == 0
+    assert cli.main(['simulate', str(scenario), '--config', 'board3',
+                     '--out', str(tmp_path / 'run.mcap')]) == 0
+    assert cli.main(['replay', str(tmp_path / 'run.mcap'), '--check', '--exact',
+                     '--out', str(tmp_path / 'replayed.csv')]) == 0
+    out = capsys.readouterr().out
+    assert 'check: passed (exact: bit for bit)' in out
+    for topic in ('/gyro/imu', '/gyro/xy/imu', '/gyro/z/rate_error'):
+        assert any(line.split()[:4] == [topic, '4001', '4001', '4001']
+                   for line in out.splitlines()), out
+    assert (tmp_path / 'run.csv').read_bytes() == (tmp_path / 'replayed.csv').read_bytes()
+    with open(tmp_path / 'run.csv') as stream:
+        rows = list(csv.reader(stream))
+    header = rows[0]
+    assert header[:4] == ['t', 'rate_x', 'rate_y', 'rate_z']
+    assert 'xy.rate_1' in header and 'z.true_rate_3' in header and 'z.faults' in header
+    table = np.array(rows[1:], dtype=float)
+    assert len(table) == 4001
+    column = {name: table[:, k] for k, name in enumerate(header)}
+    np.testing.assert_array_equal(column['rate_z'], column['z.rate_1'])
+    np.testing.assert_array_equal(column['rate_y'], column['xy.rate_2'])
+    # the z part's E1 is the board's z: it sees the board's z rate as its own E1 rate
+    # (to the rounding of cos(-pi/2) = 6e-17 in its rotation)
+    np.testing.assert_allclose(column['z.true_rate_1'], column['xy.true_rate_3'], rtol=0,
+                               atol=1e-15)
+
+
+def test_a_recording_of_an_assembly_holds_what_its_replay_needs(tmp_path, board3):
+    path = tmp_path / 'run.mcap'
+    scenario = _xsens_scenario(tmp_path)
+    assert cli.main(['simulate', str(scenario), '--config', 'board3', '--out', str(path)]) == 0
+    reader = BagReader(path, print)
+    next(reader.messages())
+    device, params, _ = recording.recorded_setup(reader)
+    assert [p.name for p in device.parts] == ['xy', 'z']
+    assert [p.config.to_dict() for p in device.parts] == [p.config.to_dict()
+                                                          for p in board3.parts]
+    assert params['config_file'] == 'board3'
+
+
+# the node over DDS ------------------------------------------------------------------------
+
+def test_gyro_node_with_an_assembly_publishes_the_board_and_each_part(harness, ros_env):
+    t_ns, w, f = xsens_inputs()
+    n = 400
+    reliable = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+    parts: dict[str, dict[int, Imu]] = {'xy': {}, 'z': {}}
+    errors: dict[int, Vector3Stamped] = {}
+    # the board publishes no gyro/tilt, gyro/quadrature, gyro/rate_error: wait for the rest
+    harness.subs = [harness.subs[0], harness.subs[-1]]
+    for name, store in parts.items():
+        harness.subs.append(harness.node.create_subscription(
+            Imu, f'gyro/{name}/imu',
+            lambda m, s=store: s.__setitem__(conversions.stamp_to_ns(m.header.stamp), m),
+            reliable))
+    harness.subs.append(harness.node.create_subscription(
+        Vector3Stamped, 'gyro/z/rate_error',
+        lambda m: errors.__setitem__(conversions.stamp_to_ns(m.header.stamp), m), reliable))
+    with gyro_node(ros_env, '-p', 'config_file:=board3'):
+        harness.wait_matched('imu')
+        harness.publish('imu', [imu_msg(int(t_ns[k]), w[k], f[k]) for k in range(n)])
+        harness.wait_for_stamp(int(t_ns[n - 1]))
+        harness.spin_until(lambda: len(parts['z']) >= len(harness.imu)
+                           and len(errors) >= len(harness.imu), 5.0)
+    stamps = np.array([conversions.stamp_to_ns(m.header.stamp) for m in harness.imu])
+    assert len(stamps) > 0.9 * n  # best effort on loopback: a few may be lost
+    rows = np.searchsorted(t_ns, stamps)
+    np.testing.assert_array_equal(t_ns[rows], stamps)
+    offline = Board(resources.load_device('board3'), board3_parameters(), cdr=True)
+    expected = offline.process_samples(t_ns[rows], w[rows], f[rows], 'substrate')
+    for k, msg in enumerate(harness.imu):
+        v = msg.angular_velocity
+        assert [v.x, v.y, v.z] == expected.readings.rates[k].tolist()
+        assert list(msg.angular_velocity_covariance) == cdr.imu_rate_values(
+            expected.outputs[k][0])[3:].tolist()
+        assert msg.header.frame_id == 'gyro'
+        xy, z = parts['xy'][int(stamps[k])], parts['z'][int(stamps[k])]
+        assert (xy.angular_velocity.x, xy.angular_velocity.y, z.angular_velocity.x) == (
+            v.x, v.y, v.z)
+        assert z.header.frame_id == 'gyro_z'
+        assert errors[int(stamps[k])].vector.x == (expected.readings.parts[1].rate[k, 0]
+                                                   - expected.readings.parts[1].true_rate[k, 0])
+    assert math.isfinite(expected.readings.rates.sum())
+
+
+@pytest.fixture
+def harness():
+    h = Harness()
+    try:
+        yield h
+    finally:
+        h.close()
+
+
+def test_topics_of_an_assembly_are_the_boards_imu_and_each_parts_outputs_under_its_name():
+    assert topics.board_output_names(['a']) == ('gyro/imu', 'gyro/a/imu', 'gyro/a/tilt',
+                                                'gyro/a/quadrature', 'gyro/a/rate_error')

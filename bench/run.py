@@ -1,11 +1,11 @@
 """
 Run every benchmark in one process and print one table (``make bench``; not run by tests).
 
-Usage: ``.venv/bin/python bench/run.py [--only startup model ensemble lot replay node]
-[--out FILE]``. Sections: ``startup`` (``gyro-sim simulate`` as a whole process), ``model``
+Usage: ``.venv/bin/python bench/run.py [--only startup model ensemble lot replay assembly
+node] [--out FILE]``. Sections: ``startup`` (``gyro-sim simulate`` as a whole process), ``model``
 (slow vs full, cost growth, real-time factors), ``ensemble`` (Monte Carlo batch), ``lot`` (a
 lot on a local Dask cluster of 1 and 2 workers), ``replay`` (offline replay and MCAP
-writing), ``node`` (``gyro_node`` as a process over DDS on loopback at 1, 2, 4 and 8 kHz,
+writing), ``assembly`` (a board of two parts against the two parts alone), ``node`` (``gyro_node`` as a process over DDS on loopback at 1, 2, 4 and 8 kHz,
 and its start-up). The table, with the machine it ran on, goes to stdout and to ``--out``
 (default ``build/bench.md``), which ``docs/performance.md`` quotes verbatim. Figures are
 wall-clock: run it on an otherwise idle machine.
@@ -29,7 +29,7 @@ BENCH = Path(__file__).resolve().parent
 REPO_ROOT = BENCH.parent
 sys.path.insert(0, str(REPO_ROOT))
 
-SECTIONS = ('startup', 'model', 'ensemble', 'lot', 'replay', 'node')
+SECTIONS = ('startup', 'model', 'ensemble', 'lot', 'replay', 'assembly', 'node')
 NODE_RATES = (1000.0, 2000.0, 4000.0, 8000.0)
 NODE_SECONDS = 5.0
 
@@ -110,6 +110,7 @@ def main() -> int:
     parser.add_argument('--only', nargs='+', choices=SECTIONS, default=list(SECTIONS))
     parser.add_argument('--out', type=Path, default=REPO_ROOT / 'build' / 'bench.md')
     options = parser.parse_args()
+    import assembly_speed
     import ensemble_speed
     import lot_speed
     import model_speed
@@ -122,6 +123,7 @@ def main() -> int:
         'ensemble': ensemble_speed.rows,
         'lot': lot_speed.rows,
         'replay': lambda: replay_speed.rows(REPO_ROOT / 'build' / 'bench'),
+        'assembly': assembly_speed.rows,
         'node': node_rows,
     }
     header = machine()

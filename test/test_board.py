@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
+from test_node import gyro_node, Harness, imu_msg
 import yaml
 
 from gyro_sim import cli, resources
@@ -26,7 +27,6 @@ from gyro_sim.model.assembly import assembly_from_dict
 from gyro_sim.ros import cdr, conversions, recording
 from gyro_sim.ros.board import Board, pair_by_stamp, part_parameters
 from gyro_sim.ros.processor import Processor
-from test_node import gyro_node, Harness, imu_msg
 
 XSENS = Path('/work/shared/data/xsens_mt_50hz.txt')
 XSENS_RATE_HZ = 50.0

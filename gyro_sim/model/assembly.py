@@ -42,6 +42,9 @@ ASSEMBLY_KEY = 'assembly'
 CHANNELS = ('rate_1', 'rate_2')
 #: The board's axes, in order.
 BOARD_AXES = ('x', 'y', 'z')
+#: Where the channels' variances sit in the board's row-major 3x3 covariance (the rest is 0:
+#: the channels' errors are independent).
+COVARIANCE_DIAGONAL = (0, 4, 8)
 #: The largest board misalignment (rad, the rotation's angle): a small rotation, as the
 #: misalignment of a soldered part is (about 3 degrees).
 MAX_MISALIGNMENT = 0.05
@@ -109,24 +112,28 @@ class Assembly:
             self.parts[k].position)
         return list(rpy), lever.tolist()
 
-    def board_rates(self, part_rates: Sequence[np.ndarray]) -> np.ndarray:
+    def channel_values(self, part_values: Sequence[Sequence]) -> list:
         """
-        Return the board's readings (m, 3) from each part's rates (m, 2), same rows.
+        Return, per board axis x, y, z, its channel's entry of each part's (E1, E2) values.
 
-        Board axis ``a`` is the rate its channel reads, as read.
+        ``part_values[k]``: part k's two values (numbers, or two columns); board axis ``a``
+        reads its channel as the part reads it.
         """
-        return np.column_stack([part_rates[part][:, channel] for part, channel in self.axes])
+        return [part_values[part][channel] for part, channel in self.axes]
+
+    def board_rates(self, part_rates: Sequence[np.ndarray]) -> np.ndarray:
+        """Return the board's readings (m, 3) from each part's rates (m, 2), same rows."""
+        return np.column_stack(self.channel_values([r.T for r in part_rates]))
 
     def board_covariance(self, part_variances: Sequence[np.ndarray]) -> np.ndarray:
         """
         Return the covariance (m, 9; row-major 3x3) of the board's readings.
 
-        ``part_variances``: each part's (m, 2) variances of its E1 and E2 rates. Diagonal:
-        the channels' errors are independent (module docstring).
+        ``part_variances``: each part's (m, 2) variances of its E1 and E2 rates; they sit at
+        ``COVARIANCE_DIAGONAL``, the rest is 0 (the channels' errors are independent).
         """
-        variances = self.board_rates(part_variances)
-        covariance = np.zeros((len(variances), 9))
-        covariance[:, [0, 4, 8]] = variances
+        covariance = np.zeros((len(part_variances[0]), 9))
+        covariance[:, COVARIANCE_DIAGONAL] = self.board_rates(part_variances)
         return covariance
 
     def map_configs(self, change: Callable[[Config], Config]) -> 'Assembly':

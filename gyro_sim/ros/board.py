@@ -187,10 +187,21 @@ class Board:
         readings = tuple(s.reading for s in steps)
         outputs = None
         if self._cdr and all(s.outputs is not None and s.t_ns == first.t_ns for s in steps):
-            rates = self.assembly.board_rates([r.rate[None] for r in readings])
-            outputs = self._encode(np.array([first.t_ns]), rates,
-                                   [[s.outputs] for s in steps])[0]
+            # one message: Python floats (numpy's per-call cost is the board's, for 3 values)
+            board = self._bytes().fill(
+                first.t_ns, self.params['frame_id'],
+                self.assembly.channel_values([r.rate.tolist() for r in readings]),
+                self.assembly.channel_values([cdr.imu_rate_variances(s.outputs[0])
+                                              for s in steps]))
+            outputs = (board, *(output for s in steps for output in s.outputs))
         return BoardStep(None, first.t_ns, first.gap_s, readings, outputs, first.jump_s)
+
+    def _bytes(self):
+        """Return the board's ``gyro/imu`` encoder (rclpy and the messages load with it)."""
+        if self._board_bytes is None:
+            from gyro_sim.ros import conversions
+            self._board_bytes = conversions.BoardBytes()
+        return self._board_bytes
 
     def _encode(self, stamps: np.ndarray, rates: np.ndarray,
                 part_outputs: list[list[tuple]]) -> list[tuple]:
@@ -199,13 +210,10 @@ class Board:
 
         The covariance is from the variances each part published in its ``gyro/imu``.
         """
-        if self._board_bytes is None:
-            from gyro_sim.ros import conversions  # rclpy and the messages load here
-            self._board_bytes = conversions.BoardBytes()
-        variances = [np.array([cdr.imu_rate_values(out[0])[[3, 7]] for out in outs]
+        variances = [np.array([cdr.imu_rate_variances(out[0]) for out in outs]
                               ).reshape(-1, 2) for outs in part_outputs]
-        board = self._board_bytes.fill_many(stamps, self.params['frame_id'], rates,
-                                            self.assembly.board_covariance(variances))
+        board = self._bytes().fill_many(stamps, self.params['frame_id'], rates,
+                                        self.assembly.board_covariance(variances))
         return [(imu, *(output for outs in part_outputs for output in outs[row]))
                 for row, imu in enumerate(board)]
 

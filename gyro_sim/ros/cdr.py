@@ -25,6 +25,7 @@ _TWO = struct.Struct('<2d')
 _THREE = struct.Struct('<3d')
 _DOUBLE = struct.Struct('<d')
 _SIX = struct.Struct('<6d')
+_NINE = struct.Struct('<9d')
 # Imu after its header, in doubles: orientation 4, its covariance 9, angular_velocity 3,
 # its covariance 9, linear_acceleration 3, its covariance 9.
 IMU_DOUBLES = 37
@@ -126,6 +127,14 @@ def imu_rate_values(data: bytes) -> np.ndarray:
     _, _, body = _header(data)
     _need(data, body + 8 * IMU_DOUBLES)
     return np.frombuffer(data, '<f8', 12, body + 8 * IMU_ANGULAR_VELOCITY).copy()
+
+
+def imu_rate_variances(data: bytes) -> tuple[float, float]:
+    """Return the E1 and E2 rate variances (covariance entries 0 and 4) of an Imu's CDR."""
+    _, _, body = _header(data)
+    _need(data, body + 8 * IMU_DOUBLES)
+    start = body + 8 * IMU_ANGULAR_VELOCITY_COVARIANCE
+    return _DOUBLE.unpack_from(data, start)[0], _DOUBLE.unpack_from(data, start + 32)[0]
 
 
 def vector3_stamped_values(data: bytes) -> np.ndarray:
@@ -243,6 +252,20 @@ class BoardImuEncoder:
                                                             body))
         self._rate = body + 8 * IMU_ANGULAR_VELOCITY
         self._covariance = body + 8 * IMU_ANGULAR_VELOCITY_COVARIANCE
+
+    def encode(self, stamp_ns: int, rates, variances, diagonal: tuple[int, ...]) -> bytes:
+        """
+        Return the CDR of one message: ``rates`` (3, rad/s) and a diagonal covariance.
+
+        ``variances`` (3) sit at the row-major indices ``diagonal``, the other entries are 0.
+        """
+        buf = self._imu
+        _STAMP.pack_into(buf, 4, *divmod(int(stamp_ns), 1_000_000_000))
+        _THREE.pack_into(buf, self._rate, *rates)
+        _NINE.pack_into(buf, self._covariance, *(0.0,) * 9)
+        for index, variance in zip(diagonal, variances):
+            _DOUBLE.pack_into(buf, self._covariance + 8 * index, variance)
+        return bytes(buf)
 
     def encode_many(self, stamps_ns: np.ndarray, rates: np.ndarray,
                     covariance: np.ndarray) -> list[bytes]:

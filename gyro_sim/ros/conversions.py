@@ -20,6 +20,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Imu, Temperature
 
+from gyro_sim.model.assembly import COVARIANCE_DIAGONAL
 from gyro_sim.model.emulator import Reading
 from gyro_sim.model.params import TEMPERATURE_RANGE
 from gyro_sim.ros import cdr
@@ -222,9 +223,17 @@ class BoardBytes:
         self._template = serialize_message(OutputMessages().imu)
         self._encoder: cdr.BoardImuEncoder | None = None
 
+    def _encoder_for(self, frame_id: str) -> cdr.BoardImuEncoder:
+        if self._encoder is None or self._encoder.frame_id != frame_id:
+            self._encoder = cdr.BoardImuEncoder(self._template, frame_id)
+        return self._encoder
+
+    def fill(self, stamp_ns: int, frame_id: str, rates, variances) -> bytes:
+        """Return the CDR of one message: ``rates`` (3), the variances of its diagonal (3)."""
+        return self._encoder_for(frame_id).encode(stamp_ns, rates, variances,
+                                                  COVARIANCE_DIAGONAL)
+
     def fill_many(self, stamps_ns: np.ndarray, frame_id: str, rates: np.ndarray,
                   covariance: np.ndarray) -> list[bytes]:
         """Return the CDR of one message per row: ``rates`` (n, 3), ``covariance`` (n, 9)."""
-        if self._encoder is None or self._encoder.frame_id != frame_id:
-            self._encoder = cdr.BoardImuEncoder(self._template, frame_id)
-        return self._encoder.encode_many(stamps_ns, rates, covariance)
+        return self._encoder_for(frame_id).encode_many(stamps_ns, rates, covariance)

@@ -166,6 +166,8 @@ def replay(bag: Path, warn: Callable[[str], None], out_mcap: Path | None = None,
             # an assembly's part outputs are under /gyro/<name>/: set up at them too
             if node is None and (message.topic in replayed
                                  or message.topic.startswith('/gyro/')):
+                if message.topic in replayed:  # its type before the metadata: the node's
+                    check_message(reader, message, replayed)
                 config, params, initial = recording.recorded_setup(reader)
                 node = (Board if isinstance(config, Assembly) else Processor)(
                     config, params, initial, cdr=True)

@@ -2,13 +2,14 @@
 Run every benchmark in one process and print one table (``make bench``; not run by tests).
 
 Usage: ``.venv/bin/python bench/run.py [--only startup model ensemble lot replay assembly
-node] [--out FILE]``. Sections: ``startup`` (``gyro-sim simulate`` as a whole process), ``model``
-(slow vs full, cost growth, real-time factors), ``ensemble`` (Monte Carlo batch), ``lot`` (a
-lot on a local Dask cluster of 1 and 2 workers), ``replay`` (offline replay and MCAP
-writing), ``assembly`` (a board of two parts against the two parts alone), ``node`` (``gyro_node`` as a process over DDS on loopback at 1, 2, 4 and 8 kHz,
-and its start-up). The table, with the machine it ran on, goes to stdout and to ``--out``
-(default ``build/bench.md``), which ``docs/performance.md`` quotes verbatim. Figures are
-wall-clock: run it on an otherwise idle machine.
+node] [--out FILE]``. Sections: ``startup`` (``gyro-sim simulate`` as a whole process),
+``model`` (slow vs full, cost growth, real-time factors), ``ensemble`` (Monte Carlo batch),
+``lot`` (a lot on a local Dask cluster of 1 and 2 workers), ``replay`` (offline replay and
+MCAP writing), ``assembly`` (a board of two parts against the two parts alone), ``node``
+(``gyro_node`` as a process over DDS on loopback at 1, 2, 4 and 8 kHz, and its start-up).
+The table, with the machine it ran on, goes to stdout and to ``--out`` (default
+``build/bench.md``), which ``docs/performance.md`` quotes verbatim. Figures are wall-clock:
+run it on an otherwise idle machine.
 """
 
 import argparse

@@ -8,6 +8,7 @@ loopback must publish what the offline board computes for the inputs it received
 """
 
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -24,6 +25,7 @@ from gyro_sim.bag import topics
 from gyro_sim.bag.reader import BagReader
 from gyro_sim.errors import ConfigError
 from gyro_sim.model.assembly import assembly_from_dict
+from gyro_sim.model.rotation import rpy_matrix
 from gyro_sim.ros import cdr, conversions, recording
 from gyro_sim.ros.board import Board, pair_by_stamp, part_parameters
 from gyro_sim.ros.processor import Processor
@@ -242,3 +244,29 @@ def harness():
 def test_topics_of_an_assembly_are_the_boards_imu_and_each_parts_outputs_under_its_name():
     assert topics.board_output_names(['a']) == ('gyro/imu', 'gyro/a/imu', 'gyro/a/tilt',
                                                 'gyro/a/quadrature', 'gyro/a/rate_error')
+
+
+def _board_datasheet(tmp_path: Path, name: str, misalignment_rpy: list[float]) -> dict:
+    data = yaml.safe_load((resources.config_dir() / 'board3.yaml').read_text())
+    data['assembly']['misalignment_rpy'] = misalignment_rpy
+    path = tmp_path / f'{name}.yaml'
+    path.write_text(yaml.safe_dump(data))
+    assert cli.main(['datasheet', '--config', str(path), '--quick',
+                     '--out', str(tmp_path / name)]) == 0
+    return json.loads((tmp_path / name / 'board_datasheet.json').read_text())
+
+
+def test_the_board_datasheet_measures_the_misalignment_of_the_board(tmp_path):
+    nominal = np.array(_board_datasheet(tmp_path, 'nominal', [0.0, 0.0, 0.0])['matrix'])
+    yaw = 0.03
+    turned = np.array(_board_datasheet(tmp_path, 'turned', [0.0, 0.0, yaw])['matrix'])
+    # the parts' own scale factors and cross-coupling (adxrs290's fabricated errors: ~1 %)
+    np.testing.assert_allclose(np.diag(nominal), 1.0, atol=1e-4)
+    assert 0.005 < abs(nominal[0, 1]) < 0.02
+    # Each part reads the rate in its own frame (M P)^T w, so turned = nominal M^T: the
+    # yaw's sin(0.03) = 0.03 on x and y, and on z through the z part's cross-coupling to its
+    # E2 (0.0089 x 0.03 = 2.7e-4). Measured within 2.9e-7 (the readout's nonlinearity and
+    # LSB over the table move the fits); 1e-5 leaves a margin and is 1/3000 of the yaw
+    expected = nominal @ rpy_matrix(0.0, 0.0, yaw).T
+    np.testing.assert_allclose(turned, expected, rtol=0, atol=1e-5)
+    assert abs(turned[0, 1] - nominal[0, 1] - math.sin(yaw)) < 1e-3

@@ -12,7 +12,9 @@ fit and the IEEE lines of the resolved terms), ``noise.png`` (the Welch spectrum
 sqrt(2) N), ``frequency_response.png`` (gain, phase, group delay), ``nonlinearity.png`` and
 ``temperature.png``. ``--quick``: a 5 min static record and 5 s turn-ons (tests, a first
 look); ``--density-hz``: where the one-sided density is read. The table also goes to
-stdout. Needs matplotlib for the plots (``--no-plot`` skips them).
+stdout. Needs matplotlib for the plots (``--no-plot`` skips them). ``--config`` naming an
+assembly of parts measures the board instead: its rate table about each board axis
+(:mod:`gyro_sim.lab.board_rate_table`), ``board_datasheet.md`` and ``.json``.
 """
 
 import argparse
@@ -25,12 +27,18 @@ import numpy as np
 
 from gyro_sim.cli import plotting
 from gyro_sim.cli.options import add_config_argument, add_quick_argument
+from gyro_sim.errors import GyroSimError
 from gyro_sim.lab import datasheet as lab
 from gyro_sim.lab.allan import RESOLUTION
+from gyro_sim.lab.bench import noiseless
+from gyro_sim.lab.board_rate_table import board_rate_table, BoardRateTable
 from gyro_sim.lab.options import FULL, QUICK
 from gyro_sim.lab.static import RATE_PER_BANDWIDTH
+from gyro_sim.model.assembly import Assembly, BOARD_AXES
 from gyro_sim.progress import Progress
-from gyro_sim.resources import load_config
+from gyro_sim.resources import load_device
+from gyro_sim.ros import recording
+from gyro_sim.ros.board import Board
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -297,16 +305,73 @@ def _plot_temperature(path: Path, ds: lab.Datasheet) -> None:
     _finish(plt, fig, path, (left, right))
 
 
+def board_markdown(assembly: Assembly, table: BoardRateTable) -> str:
+    """Return an assembly's datasheet: its rate table's matrix, scale factors, misalignments."""
+    axes = BOARD_AXES
+    lines = [f'# Board datasheet: {assembly.source}', '',
+             f'Rate table about each board axis, {len(table.rates)} rates over '
+             f'+-{table.rated_range:.6g} rad/s ({math.degrees(table.rated_range):.4g} deg/s), '
+             'the board flat (1 g on z), noiseless, each reading settled and averaged. The '
+             'matrix S: reading = S w + offset (best-fit slopes; rows the axes read, columns '
+             'the axes turned).', '',
+             '| read \\ turned | ' + ' | '.join(axes) + ' | channel | scale factor | '
+             'misalignment (mrad) |', '|---|---|---|---|---|---|---|']
+    for k, axis in enumerate(axes):
+        row = ' | '.join(f'{v:.6g}' for v in table.matrix[k])
+        lines.append(f'| {axis} | {row} | {assembly.channel_name(k)} | '
+                     f'{table.scale_factor[k]:.6g} | {table.misalignment[k] * 1e3:.4g} |')
+    lines += ['', "Cross-axis sensitivity (% of the axis' own scale factor):", '',
+              '| read \\ turned | ' + ' | '.join(axes) + ' |', '|---|---|---|---|']
+    for k, axis in enumerate(axes):
+        lines.append(f'| {axis} | ' + ' | '.join(
+            '' if j == k else f'{table.cross_axis[k, j]:.4g}' for j in range(3)) + ' |')
+    return '\n'.join(lines) + '\n'
+
+
+def _board(args: argparse.Namespace, assembly: Assembly) -> int:
+    """:func:`run` of an assembly: the board's rate table through its own path."""
+    ranges = [p.config.readout.rated_range for p in assembly.parts]
+    if None in ranges:
+        raise GyroSimError(f"{assembly.source}: a board's rate table turns over its parts' "
+                           'rated range: every part needs readout.rated_range')
+    quiet = assembly.map_configs(noiseless)
+    params = recording.default_parameters(quiet)
+    params['config_file'] = args.config
+
+    def run(t, w, f):
+        board = Board(quiet, params)  # each dwell from the initial state, as a part's
+        return board.process_samples(np.round(t * 1e9).astype(np.int64), w, f,
+                                     recording.INPUT_FRAME).readings.rates
+
+    options = QUICK if args.quick else FULL
+    table = board_rate_table(quiet, run, min(ranges), options.rate_points)
+    text = board_markdown(assembly, table)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / 'board_datasheet.md').write_text(text)
+    (args.out / 'board_datasheet.json').write_text(json.dumps(
+        {'source': assembly.source, 'rates': table.rates.tolist(),
+         'matrix': table.matrix.tolist(), 'scale_factor': table.scale_factor.tolist(),
+         'cross_axis_percent': table.cross_axis.tolist(),
+         'misalignment_rad': table.misalignment.tolist(), 'rated_range': table.rated_range,
+         'readings': table.readings.tolist()}, indent=1) + '\n')
+    print(text)
+    print(f'wrote {args.out}/board_datasheet.md, board_datasheet.json')
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """
-    Characterize the part and write the datasheet.
+    Characterize the part (or an assembly's board: its rate table) and write the datasheet.
 
     :param args: the parsed options
     :returns: 0
     """
+    device = load_device(args.config)
+    if isinstance(device, Assembly):
+        return _board(args, device)
     if not args.no_plot:
         plotting.require_matplotlib('gyro-sim datasheet', ', or pass --no-plot')
-    config = load_config(args.config)
+    config = device
     with Progress('datasheet') as progress:
         options = replace(QUICK if args.quick else FULL, density_frequency=args.density_hz)
         ds = lab.datasheet(config, options, progress)

@@ -11,13 +11,14 @@ import csv
 import json
 import math
 from pathlib import Path
+import subprocess
 
 from geometry_msgs.msg import Vector3Stamped
 import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
-from test_node import gyro_node, Harness, imu_msg
+from test_node import _node_command, gyro_node, Harness, imu_msg, READY_TIMEOUT_S, REPO_ROOT
 import yaml
 
 from gyro_sim import cli, resources
@@ -270,3 +271,35 @@ def test_the_board_datasheet_measures_the_misalignment_of_the_board(tmp_path):
     expected = nominal @ rpy_matrix(0.0, 0.0, yaw).T
     np.testing.assert_allclose(turned, expected, rtol=0, atol=1e-5)
     assert abs(turned[0, 1] - nominal[0, 1] - math.sin(yaw)) < 1e-3
+
+
+def test_with_output_rate_every_part_decimates_alike_and_the_board_publishes_each_output(
+        board3):
+    t_ns, w, f = xsens_inputs()
+    params = board3_parameters(output_rate=10.0)  # the recording is 50 Hz: every 5th
+    board = Board(board3, params).process_samples(t_ns, w, f, 'imu')
+    np.testing.assert_array_equal(board.index, np.arange(0, len(t_ns), 5))
+    alone = Processor(board3.parts[1].config, part_parameters(board3, 1, params))
+    np.testing.assert_array_equal(board.readings.parts[1].rate,
+                                  alone.process_samples(t_ns, w, f, 'imu').readings.rate)
+
+
+@pytest.mark.parametrize('edit, args, key', [
+    (None, ('-p', 'noise_seed:=5'), 'noise_seed'),
+    (lambda a: a['axes'].update(z='z.rate_2'), (), 'assembly.axes.z'),
+])
+def test_gyro_node_with_a_bad_assembly_or_seed_is_one_clear_error(ros_env, tmp_path, edit,
+                                                                   args, key):
+    data = yaml.safe_load((resources.config_dir() / 'board3.yaml').read_text())
+    if edit is not None:
+        edit(data['assembly'])
+    path = tmp_path / 'board.yaml'
+    path.write_text(yaml.safe_dump(data))
+    result = subprocess.run(_node_command('-p', f'config_file:={path}', *args), env=ros_env,
+                            cwd=REPO_ROOT, capture_output=True, text=True,
+                            timeout=READY_TIMEOUT_S)
+    assert result.returncode != 0
+    errors = [line for line in result.stderr.splitlines() if 'ERROR' in line]
+    assert len(errors) == 1, result.stderr
+    assert 'cannot start' in errors[0] and key in errors[0]
+    assert 'Traceback' not in result.stderr

@@ -18,7 +18,15 @@ import numpy as np
 import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Imu
-from test_node import _node_command, gyro_node, Harness, imu_msg, READY_TIMEOUT_S, REPO_ROOT
+from test_node import (
+    _node_command,
+    gyro_node,
+    Harness,
+    imu_msg,
+    READY_TIMEOUT_S,
+    RECORD_PACE_S,
+    REPO_ROOT,
+)
 import yaml
 
 from gyro_sim import cli, resources
@@ -190,7 +198,8 @@ def test_a_recording_of_an_assembly_holds_what_its_replay_needs(tmp_path, board3
 
 # the node over DDS ------------------------------------------------------------------------
 
-def test_gyro_node_with_an_assembly_publishes_the_board_and_each_part(harness, ros_env):
+def test_gyro_node_with_an_assembly_publishes_the_board_and_each_part_and_records_them(
+        harness, ros_env, tmp_path, capsys):
     t_ns, w, f = xsens_inputs()
     n = 400
     reliable = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
@@ -206,9 +215,11 @@ def test_gyro_node_with_an_assembly_publishes_the_board_and_each_part(harness, r
     harness.subs.append(harness.node.create_subscription(
         Vector3Stamped, 'gyro/z/rate_error',
         lambda m: errors.__setitem__(conversions.stamp_to_ns(m.header.stamp), m), reliable))
-    with gyro_node(ros_env, '-p', 'config_file:=board3'):
+    bag = tmp_path / 'board.mcap'
+    with gyro_node(ros_env, '-p', 'config_file:=board3', '-p', f'record:={bag}'):
         harness.wait_matched('imu')
-        harness.publish('imu', [imu_msg(int(t_ns[k]), w[k], f[k]) for k in range(n)])
+        harness.publish('imu', [imu_msg(int(t_ns[k]), w[k], f[k]) for k in range(n)],
+                        RECORD_PACE_S)
         harness.wait_for_stamp(int(t_ns[n - 1]))
         harness.spin_until(lambda: len(parts['z']) >= len(harness.imu)
                            and len(errors) >= len(harness.imu), 5.0)
@@ -231,6 +242,13 @@ def test_gyro_node_with_an_assembly_publishes_the_board_and_each_part(harness, r
         assert errors[int(stamps[k])].vector.x == (expected.readings.parts[1].rate[k, 0]
                                                    - expected.readings.parts[1].true_rate[k, 0])
     assert math.isfinite(expected.readings.rates.sum())
+    # the recording holds the assembly and the nine outputs: it replays bit for bit
+    capsys.readouterr()
+    assert cli.main(['replay', str(bag), '--check', '--exact']) == 0
+    out = capsys.readouterr().out
+    assert 'check: passed (exact: bit for bit)' in out
+    assert any(line.split()[:2] == ['/gyro/z/rate_error', str(len(stamps))]
+               for line in out.splitlines()), out
 
 
 @pytest.fixture

@@ -107,14 +107,12 @@ class GyroNode(Node):
         self._validity = self._validities()
         # Floquet stability of the tilts at the configured drive (~0.6 s, once per config);
         # an assembly's diagnostics report its first part that is not stable, else its first
-        self._stability = None
-        for name, config in zip(self._part_names, self.configs):
-            found = stability.operating_point(config)
-            if not found.stable or found.touches_down:
-                self.get_logger().warning(f'config {values["config_file"]}: {name}'
-                                          f'{found.message}')
-                self._stability = self._stability or found
-        self._stability = self._stability or stability.operating_point(self.configs[0])
+        points = [stability.operating_point(config) for config in self.configs]
+        unstable = [k for k, p in enumerate(points) if not p.stable or p.touches_down]
+        for k in unstable:
+            self.get_logger().warning(f'config {values["config_file"]}: '
+                                      f'{self._part_names[k]}{points[k].message}')
+        self._stability = points[unstable[0] if unstable else 0]
 
         # Whether each output has a subscriber, kept up to date by the publishers' matched
         # events (polling get_subscription_count at 10 Hz grew the process by 3 MB an hour).

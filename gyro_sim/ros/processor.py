@@ -84,11 +84,16 @@ class Step(NamedTuple):
     samples: tuple[Sample, ...] = ()  # the output stage's samples published at this input
 
     @property
+    def published_samples(self) -> list[Sample]:
+        """The samples published at this input (without the stage: the input's reading)."""
+        if self.outputs is not None:
+            return [Sample(self.t_ns, self.reading, self.outputs)]
+        return list(self.samples)
+
+    @property
     def published(self) -> list[tuple[int, tuple]]:
         """The outputs published at this input: ``(stamp_ns, outputs)`` in order."""
-        if self.outputs is not None:
-            return [(self.t_ns, self.outputs)]
-        return [(sample.t_ns, sample.outputs) for sample in self.samples]
+        return [(sample.t_ns, sample.outputs) for sample in self.published_samples]
 
 
 class Admitted(NamedTuple):

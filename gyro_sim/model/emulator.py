@@ -522,6 +522,21 @@ class Emulator:
         self._started = False
         self._packed = self._pack()
         self._rows = np.empty((1, INPUT_SIZE))  # update's input, as a batch of one
+        self._row_views()
+
+    def _row_views(self) -> None:
+        """Make update's views of its input row: a slice per call costs as much as a copy."""
+        self._row_w, self._row_f = self._rows[0, IN_W:IN_W + 3], self._rows[0, IN_F:IN_F + 3]
+
+    def __getstate__(self) -> dict:
+        """Return the state a copy gets (deepcopy, pickle): row views made of its own row."""
+        state = self.__dict__.copy()
+        del state['_row_w'], state['_row_f']
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._row_views()
 
     def _new_chain(self) -> readout_chain.Chain:
         """Return the readout chain: filter, white noise (pickoff through the readout, N)."""
@@ -652,16 +667,22 @@ class Emulator:
         ends at ``t`` ran at the previous temperature; the part is re-derived when it moves
         by ``TEMPERATURE_QUANTUM`` or more.
         """
-        row = self._rows[0]
-        row[IN_T] = t
-        row[IN_W:IN_W + 3] = w
-        row[IN_F:IN_F + 3] = f
+        rows = self._rows
+        rows[0, IN_T] = t
+        self._row_w[...] = w
+        self._row_f[...] = f
         values = np.empty((1, READING_SIZE))
-        self._feed(self._rows, values, temperature_c)
+        if temperature_c is None and self._started:  # most calls: the kernel alone
+            if not self._kernel(self._packed, self._state, self._chain.buf, rows, values):
+                self._refuse(rows, 0)
+        else:
+            self._feed(rows, values, temperature_c)
         v = values[0]
-        return Reading(t, v[RATE:IN_PHASE], v[IN_PHASE:QUADRATURE], v[QUADRATURE:TILT],
-                       v[TILT:TRUE_RATE], v[TRUE_RATE:FAULT], FAULTS[int(v[FAULT])],
-                       v[MODEL_IN_PHASE:MODEL_QUADRATURE], v[MODEL_QUADRATURE:READING_SIZE])
+        # the named tuple made as its own __new__ makes it, without that Python-level call
+        return tuple.__new__(Reading, (
+            t, v[RATE:IN_PHASE], v[IN_PHASE:QUADRATURE], v[QUADRATURE:TILT], v[TILT:TRUE_RATE],
+            v[TRUE_RATE:FAULT], FAULTS[int(v[FAULT])], v[MODEL_IN_PHASE:MODEL_QUADRATURE],
+            v[MODEL_QUADRATURE:READING_SIZE]))
 
     def run(self, t: np.ndarray, w: np.ndarray, f: np.ndarray) -> Readings:
         """
@@ -697,10 +718,14 @@ class Emulator:
             self._start(rows[0])
         done = self._kernel(self._packed, self._state, self._chain.buf, rows, values)
         if done < len(rows):
-            last = rows[done - 1, IN_T] if done else self._state[STATE.last.start + IN_T]
-            raise ValueError(f'time {rows[done, IN_T]!r} does not follow {float(last)!r}')
+            self._refuse(rows, done)
         if moved:
             self._set_temperature(rows[-1, IN_T], float(temperature_c))
+
+    def _refuse(self, rows: np.ndarray, done: int) -> None:
+        """Raise the error of input ``rows[done]``, whose time does not follow the last one's."""
+        last = rows[done - 1, IN_T] if done else self._state[STATE.last.start + IN_T]
+        raise ValueError(f'time {rows[done, IN_T]!r} does not follow {float(last)!r}')
 
     def _start(self, row: np.ndarray) -> None:
         """Set the time origin at input ``row`` and the model's initial state."""

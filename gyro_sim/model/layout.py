@@ -12,7 +12,7 @@ from collections import namedtuple
 import math
 from typing import Any, NamedTuple
 
-from gyro_sim.model.jit import jit
+from gyro_sim.model.jit import jit, numba
 
 
 class Field(NamedTuple):
@@ -42,10 +42,58 @@ def layout(name: str, *fields: tuple[str, tuple[int, ...]]) -> Any:
     return namedtuple(name, [*names, 'size'])(*values, offset)
 
 
+def shaped(a, shape):
+    """
+    Return the contiguous one-dimensional ``a`` as a C-ordered view of ``shape`` (same size).
+
+    ``a.reshape(shape)``; compiled, the view is made in place, without the reshape's call
+    into numba's runtime (about 30 ns, as much as a reading's arithmetic; the kernels make
+    their views of the packed buffers on every call). The size is not checked there: the
+    layouts (:func:`layout`, the chain's offsets) give it.
+    """
+    return a.reshape(shape)
+
+
+if numba is not None:
+    from numba.core import cgutils, types
+    from numba.core.imputils import impl_ret_borrowed
+    from numba.extending import intrinsic, overload
+    from numba.np.arrayobj import make_array, populate_array
+
+    @intrinsic
+    def _shaped(typingctx, a, shape):
+        """:func:`shaped` in numba: ``a``'s data and memory owner with C strides of ``shape``."""
+        if not (isinstance(a, types.Array) and a.ndim == 1 and a.layout == 'C'
+                and isinstance(shape, types.BaseTuple)
+                and all(isinstance(n, types.Integer) for n in shape)):
+            return None
+        result = a.copy(ndim=len(shape), layout='C')
+
+        def codegen(context, builder, sig, args):
+            source = make_array(a)(context, builder, args[0])
+            out = make_array(result)(context, builder)
+            intp = context.get_value_type(types.intp)
+            dims = [builder.sext(n, intp) if n.type.width < intp.width else n
+                    for n in cgutils.unpack_tuple(builder, args[1])]
+            strides = [source.itemsize]
+            for n in reversed(dims[1:]):
+                strides.insert(0, builder.mul(strides[0], n))
+            populate_array(out, data=source.data, shape=dims, strides=strides,
+                           itemsize=source.itemsize, meminfo=source.meminfo,
+                           parent=source.parent)
+            return impl_ret_borrowed(context, builder, result, out._getvalue())
+
+        return result(a, shape), codegen
+
+    @overload(shaped)  # not inline='always': numba's inlining of it lost a store in a kernel
+    def _shaped_overload(a, shape):
+        return lambda a, shape: _shaped(a, shape)
+
+
 @jit(inline=True)
 def view(buf, field):
     """Return the array ``field`` of ``buf``: a view, in the field's shape."""
-    return buf[field.start:field.stop].reshape(field.shape)
+    return shaped(buf[field.start:field.stop], field.shape)
 
 
 @jit(inline=True)

@@ -21,6 +21,7 @@ import numpy as np
 from gyro_sim.model import mat4, rng, slow
 from gyro_sim.model.coeffs import tilt_mismatch
 from gyro_sim.model.jit import jit
+from gyro_sim.model.layout import shaped
 from gyro_sim.model.params import BOLTZMANN, Config
 
 #: Gauss-Markov processes per decade of the bias-instability band.
@@ -157,7 +158,7 @@ class NoiseModel:
 def noise_views(buf, n_flicker):
     """Return ``(packed, diffusion, stationary, flicker_tau, flicker_sigma)`` of ``buf``."""
     o = P_SIZE
-    return (buf[:o], buf[o:o + 16].reshape((4, 4)), buf[o + 16:o + 32].reshape((4, 4)),
+    return (buf[:o], shaped(buf[o:o + 16], (4, 4)), shaped(buf[o + 16:o + 32], (4, 4)),
             buf[o + 32:o + 32 + n_flicker], buf[o + 32 + n_flicker:o + 32 + 2 * n_flicker])
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from gyro_sim.model import mat4, rng
 from gyro_sim.model.jit import jit
+from gyro_sim.model.layout import shaped
 from gyro_sim.model.noise import cholesky
 from gyro_sim.model.params import Config
 
@@ -106,11 +107,11 @@ def chain_views(buf, n):
     k = CACHE_SIZE
     o1, o2, o3, o4, o5, o6, o7, o8, o9, o10, o11, o12, o13, o14, o15 = _offsets(n)
     return ChainViews(
-        buf[:o1].reshape((n, n)), buf[o1:o2], buf[o2:o3], buf[o3:o4].reshape((n, n)),
-        buf[o4:o5].reshape((CHANNELS, CHANNELS)), buf[o5:o6], buf[o6:o7].reshape((n, n)),
-        buf[o7:o8].reshape((CHANNELS, n)), buf[o8:o9], buf[o9:o10], buf[o10:o11],
-        buf[o11:o12], buf[o12:o13].reshape((k, n, 2 * n + 2)), buf[o13:o14],
-        buf[o14:o15].reshape((3, n + 2, n + 2)))
+        shaped(buf[:o1], (n, n)), buf[o1:o2], buf[o2:o3], shaped(buf[o3:o4], (n, n)),
+        shaped(buf[o4:o5], (CHANNELS, CHANNELS)), buf[o5:o6], shaped(buf[o6:o7], (n, n)),
+        shaped(buf[o7:o8], (CHANNELS, n)), buf[o8:o9], buf[o9:o10], buf[o10:o11],
+        buf[o11:o12], shaped(buf[o12:o13], (k, n, 2 * n + 2)), buf[o13:o14],
+        shaped(buf[o14:o15], (3, n + 2, n + 2)))
 
 
 @jit(inline=True)

@@ -4,7 +4,9 @@ Replay rows: messages per second of ``gyro-sim replay`` from a bag, and MCAP wri
 The bag is made here by ``gyro-sim simulate --out`` (slow model, 5 kHz inputs), then
 replayed in this process through ``gyro_sim.cli.main`` (the command's own code path, without
 the interpreter's start-up). A cProfile of one replay goes to ``build/bench/replay_profile.txt``:
-the rows name where the time goes from it.
+the rows name where the time goes from it. ``gyro-sim simulate --config fabricated --out
+run.csv`` gives the real-time factor it prints of its run (the noisy part through the node's
+processing, the file's writing after it).
 """
 
 import contextlib
@@ -12,6 +14,7 @@ import cProfile
 import io
 from pathlib import Path
 import pstats
+import re
 import time
 
 import numpy as np
@@ -45,6 +48,21 @@ def _gyro_sim(*argv: str) -> float:
     if status != 0:
         raise RuntimeError(f'gyro-sim {" ".join(argv)} exited {status}:\n{out.getvalue()}')
     return wall
+
+
+def _csv_factor(work: Path, repeat: int = 3) -> float:
+    """Return the largest real-time factor ``gyro-sim simulate`` prints of 10 s to a CSV."""
+    scenario = work / 'csv_scenario.yaml'
+    scenario.write_text(yaml.safe_dump({'duration': 10.0, 'sample_rate': 1000.0, 'inputs': {
+        'angular_velocity': [{'t': 0.0, 'value': [0.5, 0.0, 0.0]}]}}))
+    factors = []
+    for _ in range(repeat):
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(io.StringIO()):
+            cli.main(['simulate', str(scenario), '--config', 'fabricated', '--out',
+                      str(work / 'run.csv')])
+        factors.append(float(re.search(r'real-time factor ([0-9.e+]+)', out.getvalue())[1]))
+    return max(factors)
 
 
 def _make_bag(work: Path) -> Path:
@@ -177,6 +195,9 @@ def rows(work: Path) -> list[Row]:
            Row(section, 'gyro-sim replay --check', f'{check:.3g} msg/s'),
            Row(section, 'gyro-sim simulate --out (model + 5 messages written per input)',
                f'{record:.3g} msg/s'),
+           target_row(section, 'gyro-sim simulate --config fabricated --out run.csv, 10 s at '
+                      '1 kHz: the real-time factor it prints (its run, best of 3)',
+                      _csv_factor(work), 'x', 100),
            Row(section, 'replay profile (cProfile, cumulative)', top, '',
                'build/bench/replay_profile.txt')] + _pieces(bag)
     per_update, batch = _model_ceiling()

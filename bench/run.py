@@ -99,7 +99,7 @@ def node_rows() -> list[Row]:
             out.append(replace(row, measured=f'{per_input:.0f} us ({per_input / floor:.2f}x)'))
     ready = min(r['ready'] for r, _ in runs)
     out.append(target_row(section, 'gyro_node: process start to "gyro_node ready" (shortest '
-                          f'of {len(runs)} starts, set-up cache warm)', ready, 's', 1.0,
+                          f'of {len(runs)} starts, set-up cache warm)', ready, 's', 0.8,
                           higher_is_better=False))
     return out
 

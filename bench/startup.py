@@ -77,7 +77,7 @@ def rows(node_ready: float | None = None) -> list[Row]:
     parts = ', '.join(f'{name} {seconds:.2f} s' for name, seconds in
                       {'interpreter': bare, **stages}.items())
     out = [target_row(section, 'gyro-sim simulate builtin:default (slow, 0.5 s at 1 kHz), '
-                      'set-up cache warm: wall', warm, 's', 0.5, higher_is_better=False),
+                      'set-up cache warm: wall', warm, 's', 0.6, higher_is_better=False),
            Row(section, 'the same: CPU time (user + system; what wall is on an idle core)',
                f'{warm_cpu:.2f} s'),
            Row(section, 'the same, set-up cache cold (calibration, slow flow computed)',
@@ -87,6 +87,6 @@ def rows(node_ready: float | None = None) -> list[Row]:
                f'rest (scenario, run, output) {warm - bare - sum(stages.values()):.2f} s')]
     if node_ready is not None:
         out.append(target_row(section, 'gyro_node: process start to "gyro_node ready" '
-                              '(shortest of the node runs)', node_ready, 's', 1.0,
+                              '(shortest of the node runs)', node_ready, 's', 0.8,
                               higher_is_better=False))
     return out

@@ -207,14 +207,9 @@ def _run_board(args: argparse.Namespace, scenario: Scenario, assembly: Assembly,
     if args.out is not None and args.out.suffix == '.csv':
         write_csv(args.out, board_table(readings), args.model_only,
                   board_header(names, args.model_only))
-    rejected = sum(node.rejected.values())
     print(f'model: {MODEL_NAMES[args.model]}')
     print(f'assembly: {assembly.source}, {len(names)} parts')
-    print(f'scenario: {scenario.source}')
-    print(f'duration: {scenario.duration:g} s, {scenario.rows} inputs at '
-          f'{scenario.sample_rate:g} Hz, {len(readings.t_ns)} board outputs'
-          + (f' ({rejected} inputs rejected: {dict(node.rejected)})' if rejected else '')
-          + (f' -> {args.out}' if args.out is not None else ''))
+    _print_scenario(scenario, f'{len(readings.t_ns)} board outputs', node, args.out)
     if len(readings.t_ns):
         print(f'board at t = {readings.parts[0].t[-1]:.6g} s (rad/s):')
         for k, axis in enumerate(BOARD_AXES):
@@ -229,6 +224,16 @@ def _run_board(args: argparse.Namespace, scenario: Scenario, assembly: Assembly,
     print(f'time: {wall:.3g} s wall for {scenario.duration:g} s simulated (real-time factor '
           f'{factor}); setup {ready - start:.3g} s (calibration, compilation)')
     return 0
+
+
+def _print_scenario(scenario, outputs: str, node, out: Path | None) -> None:
+    """Print the scenario's lines of the summary: its file, inputs, outputs, rejections."""
+    rejected = sum(node.rejected.values())
+    print(f'scenario: {scenario.source}')
+    print(f'duration: {scenario.duration:g} s, {scenario.rows} inputs at '
+          f'{scenario.sample_rate:g} Hz, {outputs}'
+          + (f' ({rejected} inputs rejected: {dict(node.rejected)})' if rejected else '')
+          + (f' -> {out}' if out is not None else ''))
 
 
 def run(args: argparse.Namespace) -> int:
@@ -256,16 +261,11 @@ def run(args: argparse.Namespace) -> int:
         write_csv(args.out, table, args.model_only)
     written = time.perf_counter() - ready - wall
 
-    rejected = sum(node.rejected.values())
     print(f'model: {MODEL_NAMES[args.model]}')
     print(f'config: {config.source}')
     print(f'readout: {_readout_text(part, args.model_only)}')
     print(f'drive: {_drive_text(config)}')
-    print(f'scenario: {scenario.source}')
-    print(f'duration: {scenario.duration:g} s, {scenario.rows} inputs at '
-          f'{scenario.sample_rate:g} Hz, {len(table)} outputs'
-          + (f' ({rejected} inputs rejected: {dict(node.rejected)})' if rejected else '')
-          + (f' -> {args.out}' if args.out is not None else ''))
+    _print_scenario(scenario, f'{len(table)} outputs', node, args.out)
     for line in summary_lines(config, table, args.model):
         print(line)
     factor = f'{scenario.duration / wall:.3g}' if wall > 0 else 'inf'

@@ -524,18 +524,23 @@ def _noise(data: dict) -> Noise:
 MAX_FILTER_ORDER = 8
 
 
+def _below_demodulator(section: dict, key: str, where: str, drive_hz: float) -> float:
+    """Validate a frequency (Hz) > 0 and below half the demodulator's rate ``drive_hz``."""
+    value = _positive(section, key, where)
+    if not value < drive_hz / 2:
+        raise ConfigError(
+            f"{where}.{key}: {value!r} Hz is not below half the demodulator's rate "
+            f'(one amplitude per drive period, {drive_hz:.6g} Hz)')
+    return value
+
+
 def _readout(data: dict, drive_hz: float) -> ReadoutChain:
     """Validate the ``readout`` section; ``drive_hz``: the demodulator's output rate."""
     where = 'readout'
     section = _optional_section(data, where, tuple(f.name for f in fields(ReadoutChain)))
     values: dict[str, Any] = {}
     if section.get('bandwidth_hz') is not None:
-        bandwidth = _positive(section, 'bandwidth_hz', where)
-        if not bandwidth < drive_hz / 2:
-            raise ConfigError(
-                f"{where}.bandwidth_hz: {bandwidth!r} Hz is not below half the demodulator's "
-                f'rate (one amplitude per drive period, {drive_hz:.6g} Hz)')
-        values['bandwidth_hz'] = bandwidth
+        values['bandwidth_hz'] = _below_demodulator(section, 'bandwidth_hz', where, drive_hz)
     if 'filter_order' in section:
         order = section['filter_order']
         if isinstance(order, bool) or not isinstance(order, int) \
@@ -563,12 +568,8 @@ def _output(data: dict, drive_hz: float) -> Output:
     values: dict[str, Any] = {}
     rate = None
     if section.get('data_rate_hz') is not None:
-        rate = _positive(section, 'data_rate_hz', where)
-        if not rate < drive_hz / 2:
-            raise ConfigError(
-                f"{where}.data_rate_hz: {rate!r} Hz is not below half the demodulator's rate "
-                f'(one amplitude per drive period, {drive_hz:.6g} Hz)')
-        values['data_rate_hz'] = rate
+        rate = values['data_rate_hz'] = _below_demodulator(section, 'data_rate_hz', where,
+                                                           drive_hz)
     if 'clock_ppm' in section:
         ppm = _number(section, 'clock_ppm', where)
         if not abs(ppm) <= MAX_CLOCK_PPM:

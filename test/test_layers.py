@@ -53,3 +53,17 @@ def test_a_planted_import_breaks_its_contract(tree, module, planted, broken):
     assert result.returncode == 1, result.stdout
     assert 'BROKEN' in result.stdout
     assert broken in result.stdout
+
+
+@pytest.mark.parametrize('modules', [
+    ('gyro_sim.cli.simulate', 'gyro_sim.ros.processor'),  # an offline run
+    ('gyro_sim.ros.node',),                               # gyro_node
+])
+def test_the_node_and_simulate_load_no_scipy_signal_or_stats(modules):
+    # scipy.signal imports scipy.stats: about 1 s of every start, for a filter design that
+    # the modules make where they need it (readout_chain, output.Stage)
+    code = (f'import sys; import {", ".join(modules)}; '
+            "print([m for m in ('scipy.signal', 'scipy.stats') if m in sys.modules])")
+    done = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                          check=True, cwd=REPO_ROOT)
+    assert done.stdout.strip() == '[]'

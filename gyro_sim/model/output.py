@@ -22,7 +22,6 @@ import math
 from typing import Any, NamedTuple
 
 import numpy as np
-from scipy import signal
 
 from gyro_sim.model import rng
 from gyro_sim.model.jit import jit
@@ -196,6 +195,7 @@ class Stage:
         self._carry = np.zeros(2)               # the LSB's remainder
         self._hp = None
         if output.high_pass_hz is not None:  # first order, on the part's nominal rate
+            from scipy import signal  # here: scipy.signal takes ~1 s to import
             b, a = signal.butter(1, output.high_pass_hz, btype='highpass',
                                  fs=output.data_rate_hz)
             self._hp = (b, a, np.zeros((1, 2)))
@@ -324,6 +324,7 @@ class Stage:
         rate = np.array(fields['rate'], dtype=float)
         if self._hp is not None and len(rate):
             b, a, zi = self._hp
+            from scipy import signal  # loaded by __init__ already
             rate, zi = signal.lfilter(b, a, rate, axis=0, zi=zi)
             self._hp = (b, a, zi)
         over = np.abs(rate).max(axis=1, initial=0.0) > self.rate_range

@@ -489,6 +489,10 @@ class Readings(NamedTuple):
     model_in_phase: np.ndarray    # (n, 2) rad
     model_quadrature: np.ndarray  # (n, 2) rad
 
+    def take(self, rows) -> 'Readings':
+        """Return rows ``rows`` (indices or a mask) of these readings."""
+        return Readings(*(field[rows] for field in self))
+
 
 class Emulator:
     """A gyroscope driven by input samples; see the module docstring."""

@@ -161,11 +161,6 @@ class Samples(NamedTuple):
     readings: Any         # the j samples, of the type of the readings given (emulator.Readings)
 
 
-def _take(readings, rows) -> Any:
-    """Rows ``rows`` (indices or a mask) of a readings tuple."""
-    return type(readings)(*(field[rows] for field in readings))
-
-
 class Stage:
     """
     The output stage of one run, from its time origin (the first input it is given).
@@ -265,7 +260,7 @@ class Stage:
         if made is None and self._pending is None:  # most inputs: none, nothing waiting
             if self._none is None:
                 none = np.zeros(0, dtype=np.int64)
-                self._none = Samples(none, none, none, _take(readings, none))
+                self._none = Samples(none, none, none, readings.take(none))
             return self._none
         pending = self._pending if made is None else made if self._pending is None \
             else Samples(*(np.concatenate([a, b]) for a, b in zip(self._pending[:3], made[:3])),
@@ -280,9 +275,9 @@ class Stage:
             return Samples(at, pending.index, pending.stamp_ns + self._origin_ns,
                            pending.readings)
         self._pending = Samples(*(field[~now] for field in pending[:3]),
-                                _take(pending.readings, ~now))
+                                pending.readings.take(~now))
         return Samples(at[now], pending.index[now], pending.stamp_ns[now] + self._origin_ns,
-                       _take(pending.readings, now))
+                       pending.readings.take(now))
 
     def _make(self, rows: Rows, readings, closes: np.ndarray) -> Samples | None:
         """
@@ -345,5 +340,5 @@ class Stage:
                 np.int64)
             kept = drop >= self.output.drop_probability
             return Samples((instant_ns + self._latency_ns)[kept], index[kept],
-                           stamp_ns[kept], _take(samples, kept))
+                           stamp_ns[kept], samples.take(kept))
         return Samples(instant_ns + self._latency_ns, index, stamp_ns, samples)

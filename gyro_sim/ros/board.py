@@ -25,7 +25,7 @@ from gyro_sim.errors import ConfigError
 from gyro_sim.model.assembly import Assembly
 from gyro_sim.model.emulator import Reading, Readings
 from gyro_sim.ros import cdr
-from gyro_sim.ros.processor import _rows, as_readings, Processor, stack, Step
+from gyro_sim.ros.processor import as_readings, Processor, stack, Step
 
 
 class BoardSample(NamedTuple):
@@ -186,7 +186,7 @@ class Board:
         """:meth:`Processor.process_samples` by every part; the outputs paired by stamp."""
         published = [part.process_samples(t_ns, w, f, frame_id) for part in self.parts]
         rows = pair_by_stamp([p.t_ns for p in published])
-        parts = tuple(_rows(p.readings, r) for p, r in zip(published, rows))
+        parts = tuple(p.readings.take(r) for p, r in zip(published, rows))
         stamps = published[0].t_ns[rows[0]]
         rates = self.assembly.board_rates([r.rate for r in parts])
         outputs = None

@@ -150,11 +150,6 @@ def as_readings(readings: Sequence[Reading]) -> Readings:
                                                for r in readings]).reshape(-1, 2))
 
 
-def _rows(readings: Readings, rows) -> Readings:
-    """Return rows ``rows`` (indices or a mask) of ``readings``."""
-    return Readings(*(field[rows] for field in readings))
-
-
 def _each(readings: Readings) -> list[Reading]:
     """Return the rows of ``readings`` as Reading objects (views of the arrays)."""
     t, rate, in_phase, quadrature, tilt, true_rate, faults, model_i, model_q = readings
@@ -202,7 +197,7 @@ def _staged(emulator: Emulator, stage: Stage, temperature_c: float, t_ns: np.nda
     rows = stage.split(t_ns, w, f)
     readings = _run(emulator, temperature_c, rows.t_ns * 1e-9, rows.w, rows.f,
                     int(rows.inputs[0]))
-    mine = readings if len(rows.inputs) == len(rows.t_ns) else _rows(readings, rows.inputs)
+    mine = readings if len(rows.inputs) == len(rows.t_ns) else readings.take(rows.inputs)
     return mine, stage.samples(rows, readings)
 
 
@@ -404,7 +399,7 @@ class Processor:
                 encoded = self._encode(emulator, readings, [a.t_ns for _, a in run],
                                        [a.gap_s for _, a in run], rows)
             else:
-                encoded = self._encode(emulator, _rows(readings, due),
+                encoded = self._encode(emulator, readings.take(due),
                                        [run[row][1].t_ns for row in due],
                                        [run[row][1].gap_s for row in due],
                                        [rows[row] for row in due])
@@ -457,15 +452,15 @@ class Processor:
             if stage is not None:
                 readings, samples = _staged(emulator, stage, temperature_c, run.t_ns, run.w,
                                             run.f)
-                self.last_reading = _each(_rows(readings, [-1]))[0]
+                self.last_reading = _each(readings.take([-1]))[0]
                 pieces.append(samples.readings)
                 index.append(run.index[samples.at])
                 stamps.append(samples.stamp_ns)
                 outputs += [s.outputs for s in self._samples(emulator, stage, samples)]
                 continue
             readings = _run(emulator, temperature_c, run.t, run.w, run.f)
-            self.last_reading = _each(_rows(readings, [-1]))[0]
-            pieces.append(_rows(readings, run.due))
+            self.last_reading = _each(readings.take([-1]))[0]
+            pieces.append(readings.take(run.due))
             index.append(run.index[run.due])
             stamps.append(run.t_ns[run.due])
             outputs += self._encode(emulator, pieces[-1], stamps[-1].tolist(),

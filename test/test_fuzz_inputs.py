@@ -5,9 +5,8 @@ Each example feeds a :class:`~gyro_sim.ros.processor.Processor` (the node's rule
 some good inputs, one input of any content on any input topic, and one more good input. It
 must never raise; a rejected input must leave the state exactly as it was (the next output
 equals that of a processor that never saw it, bit for bit); an accepted one gives outputs of
-the node's frame. (Accepted is not in the model's regime: a rate step to 9.6e3 rad/s, under
-the absurd-magnitude limit, drives the slow model's outputs to 1e303 and inf; see
-``rate_range``.)
+the node's frame. (Accepted is not in the model's regime: an in-plane rate beyond the part's
+carried rate saturates there with the fault ``input limit``, test/test_input_limit.py.)
 """
 
 import math

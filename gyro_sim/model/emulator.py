@@ -7,8 +7,9 @@ frame) advances the model from the previous sample, both inputs linear in betwee
 segments of :func:`gyro_sim.model.inputs.fill_segment`, as offline), and returns a
 :class:`Reading`: rate estimates, in-phase and quadrature amplitudes, tilts, the true rate and
 the faults (:data:`FAULTS`: ``contact`` when the rim reaches the gap, ``over range`` beyond
-``rate_range``). :meth:`Emulator.run` is the same for a batch. Both are one compiled call of
-one kernel per model (:func:`_slow_inputs`, :func:`_fast_inputs`) over the part's constants
+``rate_range``, ``input limit`` when an input rate is beyond what the model carries,
+:func:`carried_rate`, and the model carries that rate instead). :meth:`Emulator.run` is
+the same for a batch. Both are one compiled call of one kernel per model (:func:`_slow_inputs`, :func:`_fast_inputs`) over the part's constants
 (:data:`PART`) and the run's state (:data:`STATE`), each one packed buffer with named fields.
 
 The slow model's state is the demodulated amplitude itself; the full and cubic models are
@@ -70,6 +71,7 @@ PART = layout(
     ('contact', ()),        # gap / radius
     ('radius', ()),         # m
     ('rate_range', ()),     # rad/s
+    ('carried', ()),        # rad/s: the largest in-plane input rate the model carries
     ('resolution', ()),     # rad/s per LSB (0: none)
     ('n_flicker', ()),      # bias-instability processes per axis
     ('order', ()),          # readout filter order (0: none)
@@ -95,6 +97,8 @@ STATE = layout(
     ('index', ()),          # input intervals so far: the noise's counter
     ('seg', (SEGMENT_SIZE,)),  # the last interval's input segment
     ('slopes', (6,)),       # the last interval's rate and force slopes (SI), scratch
+    ('carried', (6,)),      # the rates the model carries at the interval's ends, scratch
+    ('limited', ()),        # 1 when the last input's rate was beyond what the model carries
     ('readings', (6,)),     # the chain's input (_chain_read), scratch
     ('tilts', (4,)),        # alpha, alpha', beta, beta' reconstructed (slow)
     ('noise_mats', (3, 4, 4)),  # the Brownian factor's scratch (noise.brownian_factor)
@@ -111,8 +115,43 @@ STATE = layout(
 #: stiffness at the default coefficient, far below the tilt resonance's half-width.
 TEMPERATURE_QUANTUM = 0.01
 
-#: Fault names by :func:`_faults`' code.
-FAULTS = ((), ('contact',), ('over range',), ('contact', 'over range'))
+#: The faults, by bit of the code: :func:`_faults`' two, and an input rate beyond
+#: :func:`carried_rate` (the model carried that rate instead).
+FAULT_NAMES = ('contact', 'over range', 'input limit')
+INPUT_LIMIT = 4
+#: Fault names by code.
+FAULTS = tuple(tuple(name for bit, name in enumerate(FAULT_NAMES) if code >> bit & 1)
+               for code in range(2 ** len(FAULT_NAMES)))
+
+#: The in-plane input rate the models carry, in contact rates (:func:`carried_rate`).
+CONTACT_MARGIN = 2.0
+
+
+def carried_rate(config: Config, gains: electronics.Readout) -> float:
+    """
+    Return the largest in-plane input rate (rad/s) the models carry for this part.
+
+    ``CONTACT_MARGIN`` contact rates, ``(gap / R) / max |G|`` (the steady rate whose tilt
+    reaches the gap, through the calibrated ``gains``), and at most the slow flow's regime
+    ``slow.SMALL_RATE w_t``: a real part is in contact beyond it, and the models' state
+    would leave what they describe (``docs/model.md`` section 10).
+    """
+    contact = config.device.gap / config.device.radius / max(abs(gains.g1), abs(gains.g2))
+    return min(CONTACT_MARGIN * contact, slow.SMALL_RATE * config.w_t)
+
+
+@jit(inline=True)
+def _carry(w, carried, out):
+    """
+    Write the rate (rad/s, (3,)) the model carries of ``w`` into ``out``; return 1 if clipped.
+
+    The in-plane part's magnitude at most ``carried``, its direction kept; the normal rate,
+    which does not tilt the rotor, as it is.
+    """
+    in_plane = math.hypot(w[0], w[1])
+    scale = carried / in_plane if in_plane > carried else 1.0
+    out[0], out[1], out[2] = w[0] * scale, w[1] * scale, w[2]
+    return 1.0 if scale < 1.0 else 0.0
 
 
 class Run(NamedTuple):
@@ -159,12 +198,16 @@ def _interval(part, state, v, row):
     NaN when its time does not follow the last input's (nothing changes then); else counts
     the interval (``index``, the noise's counter) and writes its segment into ``v.seg``:
     slopes from the two samples, the start at the last one (:func:`fill_segment`), or for
-    the first input the segment of ``row`` with zero slopes.
+    the first input the segment of ``row`` with zero slopes. The rates are those the model
+    carries (:func:`_carry`); ``limited`` says whether ``row``'s was clipped.
     """
     dt = 0.0
     start = row
     w_dot, f_dot = v.slopes[:3], v.slopes[3:]
     v.slopes[:] = 0.0
+    carried = vector(state, STATE.carried)
+    w0, w1 = carried[:3], carried[3:]
+    limit = part[PART.carried.start]
     if state[STATE.first.start] != 0.0:
         state[STATE.first.start] = 0.0
     else:
@@ -173,12 +216,15 @@ def _interval(part, state, v, row):
             return math.nan
         state[STATE.index.start] += 1.0
         start = v.last
+    _carry(start[IN_W:IN_W + 3], limit, w0)
+    state[STATE.limited.start] = _carry(row[IN_W:IN_W + 3], limit, w1)
+    if dt > 0.0:
         for k in range(3):
-            w_dot[k] = (row[IN_W + k] - start[IN_W + k]) / dt
+            w_dot[k] = (w1[k] - w0[k]) / dt
             f_dot[k] = (row[IN_F + k] - start[IN_F + k]) / dt
     fill_segment(part[PART.w_t.start], part[PART.force.start],
-                 start[IN_T] - state[STATE.t0.start], start[IN_W:IN_W + 3], w_dot,
-                 start[IN_F:IN_F + 3], f_dot, v.seg)
+                 start[IN_T] - state[STATE.t0.start], w0, w_dot, start[IN_F:IN_F + 3], f_dot,
+                 v.seg)
     return dt
 
 
@@ -265,7 +311,7 @@ def _finish(part, state, v, alpha, beta, zeta, dt, row, out):
                 bias[carry + axis] = exact - out[RATE + axis]
     for axis in range(3):
         out[TRUE_RATE + axis] = row[IN_W + axis]
-    out[FAULT] = faults
+    out[FAULT] = faults + INPUT_LIMIT * state[STATE.limited.start]
 
 
 class SlowRun(NamedTuple):
@@ -549,6 +595,7 @@ class Emulator:
         fields = {'model': integrate.MODEL_INDEX.get(self.model, -1), 'w_t': sc.w_t,
                   'force': sc.force_unit, 'contact': part.device.gap / sc.radius,
                   'radius': sc.radius, 'rate_range': self._rate_range,
+                  'carried': carried_rate(part, self.gains),
                   'resolution': self.config.readout.resolution,
                   'n_flicker': self._noise.flicker_sigma.size, 'order': self._chain.order,
                   'coeffs': np.array(part.coeffs, dtype=float), 'readout': self.gains.packed,
@@ -575,6 +622,11 @@ class Emulator:
     def rate_range(self, value: float) -> None:
         self._rate_range = value
         self._packed[PART.rate_range.start] = value
+
+    @property
+    def carried_rate(self) -> float:
+        """The largest in-plane rate (rad/s) the model carries now; beyond: ``input limit``."""
+        return float(self._packed[PART.carried.start])
 
     @property
     def state(self) -> np.ndarray:
@@ -709,7 +761,9 @@ class Emulator:
         state[STATE.t0.start] = row[IN_T]
         x = self._x0
         if self.model == 'slow':
-            x = self._slow.initial(self._x0, self._sc.rate(row[IN_W:IN_W + 3]),
+            w = np.empty(3)
+            _carry(row[IN_W:IN_W + 3], self._packed[PART.carried.start], w)
+            x = self._slow.initial(self._x0, self._sc.rate(w),
                                    self._sc.force(np.array([0.0, 0.0, row[IN_F + 2]]))[2])
         state[STATE.x.start:STATE.x.stop] = x
         self._started = True

@@ -542,6 +542,11 @@ class SlowStepper:
         return out
 
 
+#: The largest input rate, in units of ``w_t``, inside the slow flow's regime (the Coriolis
+#: forcing first order against the tilt frequency).
+SMALL_RATE = 0.02
+
+
 def validity(config: Config, max_rate: float, max_tilt: float,
              order: str = 'floquet') -> list[str]:
     """
@@ -557,7 +562,7 @@ def validity(config: Config, max_rate: float, max_tilt: float,
     c = config.coeffs
     reasons = []
     om = abs(max_rate) / config.w_t
-    if om > 0.02:
+    if om > SMALL_RATE:
         reasons.append(f'input rate {max_rate:.3g} rad/s is {om:.3g} w_t: not small against '
                        'the tilt frequency')
     if abs(c.nu - 1) > 0.1:

@@ -275,6 +275,8 @@ class GyroNode(Node):
             'model': self.params['model'],
             'config_file': self.params['config_file'],
             'slow model validity': '; '.join(self._validity) or 'inside its regime',
+            # in-plane rates beyond it saturate there, with the fault 'input limit'
+            'input limit (rad/s)': f'{self.processor.emulator.carried_rate:.6g}',
             'tilt stability at this drive': self._stability.message,
             'real-time factor (simulated s / callback s)':
                 'n/a' if factor is None else f'{factor:.3g}',

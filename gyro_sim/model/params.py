@@ -45,7 +45,14 @@ DEVICE_UNITS = {
 }
 _DRIVE_KEYS = {'amplitude': 'rad', 'frequency_hz': 'Hz', 'tracking': ''}
 _SECTIONS = ('device', 'drive', 'imperfections', 'calibration', 'noise', 'readout',
-             'temperature', 'output')
+             'temperature', 'output', 'vibration', 'shock')
+#: The substrate axes a vibration or shock acts along.
+AXES = ('E1', 'E2', 'E3')
+#: The highest vibration frequency, in drive frequencies: the full and cubic models' fixed
+#: step (24 a drive period, ``integrate.STEPS_PER_PERIOD``) takes 8 steps a cycle there.
+MAX_VIBRATION_DRIVES = 3.0
+#: Bound on a tone's amplitude and a shock's peak (g): beyond any qualification test.
+MAX_VIBRATION_G = 1.0e4
 #: The output stage's decimations: integrate and dump over each output period, or the
 #: reading at each sample instant.
 DECIMATIONS = ('average', 'sample')
@@ -200,6 +207,53 @@ class Output:
 
 
 @dataclass(frozen=True)
+class Tone:
+    """
+    A sinusoidal specific force: ``f_axis += amplitude_g g0 sin(2 pi frequency_hz t + phase_rad)``.
+
+    ``t`` the model time (drive phase 0 at ``t = 0``); ``frequency_hz`` ``'drive'`` is exactly
+    the drive's ``wd / 2 pi``, so phase 0 is in phase with the drive angle, ``pi / 2`` with
+    its velocity.
+    """
+
+    axis: str
+    amplitude_g: float
+    frequency_hz: float | str
+    phase_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class Vibration:
+    """
+    The vibration environment (``../shared/MODEL.md`` section 10; ``docs/vibration.md``).
+
+    ``random``: per axis (``E1``, ``E2``, ``E3``) the one-sided PSD of specific force as
+    breakpoints ``((Hz, g^2/Hz), ...)``, log-log between them, zero outside (and on a segment
+    with a zero end); ``tones``; ``seed`` keys its own stream of the counter-based generator.
+    """
+
+    random: tuple[tuple[str, tuple[tuple[float, float], ...]], ...] = ()
+    tones: tuple[Tone, ...] = ()
+    seed: int = 0
+
+    @property
+    def any(self) -> bool:
+        """Whether any vibration acts (a nonzero tone or PSD)."""
+        return (any(tone.amplitude_g != 0.0 for tone in self.tones)
+                or any(psd != 0.0 for _, points in self.random for _, psd in points))
+
+
+@dataclass(frozen=True)
+class Shock:
+    """A half-sine pulse of specific force along ``axis``: ``peak_g`` g0 over ``duration_ms``."""
+
+    axis: str
+    peak_g: float
+    duration_ms: float
+    at_s: float
+
+
+@dataclass(frozen=True)
 class Temperature:
     """
     The part's temperature (``../shared/MODEL.md`` section 9), deg C, and its coefficients.
@@ -279,6 +333,13 @@ class Config:
     readout: ReadoutChain = ReadoutChain()
     temperature: Temperature = Temperature()
     output: Output = Output()
+    vibration: Vibration = Vibration()
+    shock: tuple[Shock, ...] = ()
+
+    @property
+    def environment(self) -> bool:
+        """Whether a vibration or shock acts (sections ``vibration``, ``shock``)."""
+        return self.vibration.any or any(pulse.peak_g != 0.0 for pulse in self.shock)
 
     def _w_t_nominal(self) -> float:
         """``sqrt(K / I)`` at the reference temperature, ``K = Kt + 2 k Delta R (R + l0)``."""
@@ -328,8 +389,9 @@ class Config:
         return self.at_temperature(self.temperature.reference_c)
 
     def mechanics(self) -> 'Config':
-        """Return the part without its noise and readout chain: what the set-ups depend on."""
-        return replace(self, noise=Noise(), readout=ReadoutChain())
+        """Return the part without noise, readout chain, environment: what set-ups depend on."""
+        return replace(self, noise=Noise(), readout=ReadoutChain(), vibration=Vibration(),
+                       shock=())
 
     def with_noise(self, **changes: Any) -> 'Config':
         """Return a copy with noise keys replaced (validated like the file's)."""
@@ -413,7 +475,10 @@ class Config:
                           for k, v in asdict(self.noise).items()},
                 'readout': asdict(self.readout), 'temperature': asdict(self.temperature),
                 # only when set: a part without the stage keeps its mapping (and its caches)
-                **({'output': asdict(self.output)} if self.output != Output() else {})}
+                **({'output': asdict(self.output)} if self.output != Output() else {}),
+                **({'vibration': _vibration_dict(self.vibration)}
+                   if self.vibration != Vibration() else {}),
+                **({'shock': [asdict(pulse) for pulse in self.shock]} if self.shock else {})}
 
     def summary(self) -> dict[str, float]:
         """Return the derived numbers a user wants: frequencies, Q, detuning, nonlinear groups."""
@@ -608,6 +673,141 @@ def _output(data: dict, drive_hz: float) -> Output:
     return output
 
 
+def _vibration_dict(vibration: Vibration) -> dict[str, Any]:
+    """Return the ``vibration`` section's mapping (as read)."""
+    return {'random': {axis: [list(point) for point in points]
+                       for axis, points in vibration.random},
+            'tones': [asdict(tone) for tone in vibration.tones], 'seed': vibration.seed}
+
+
+def _axis(entry: dict, where: str) -> str:
+    if entry.get('axis') not in AXES:
+        raise ConfigError(f'{where}.axis: {entry.get("axis")!r} is not one of {", ".join(AXES)}')
+    return entry['axis']
+
+
+def _entries(value: Any, where: str, required: tuple[str, ...],
+             optional: tuple[str, ...] = ()) -> list[dict]:
+    """Return a list of mappings with the ``required`` keys and some ``optional`` ones."""
+    if not isinstance(value, list):
+        raise ConfigError(f'{where}: expected a list of mappings, got {value!r}')
+    for i, entry in enumerate(value):
+        if not isinstance(entry, dict):
+            raise ConfigError(f'{where}[{i}]: expected a mapping, got {entry!r}')
+        unknown = sorted(set(entry) - set(required) - set(optional), key=str)
+        if unknown:
+            raise ConfigError(f'{where}[{i}].{unknown[0]}: unknown key (known: '
+                              f'{", ".join(required + optional)})')
+        missing = [key for key in required if key not in entry]
+        if missing:
+            raise ConfigError(f'{where}[{i}].{missing[0]}: missing')
+    return value
+
+
+def _random_psd(value: Any, where: str, max_hz: float) -> tuple[tuple[float, float], ...]:
+    """Validate one axis' PSD breakpoints ``[[Hz, g^2/Hz], ...]``."""
+    if not isinstance(value, list) or len(value) < 2:
+        raise ConfigError(f'{where}: expected a list of at least two [Hz, g^2/Hz] breakpoints, '
+                          f'got {value!r}')
+    points = []
+    for i, point in enumerate(value):
+        if not isinstance(point, list) or len(point) != 2:
+            raise ConfigError(f'{where}[{i}]: expected [Hz, g^2/Hz], got {point!r}')
+        hz = _number({'Hz': point[0]}, 'Hz', f'{where}[{i}]')
+        psd = _number({'g^2/Hz': point[1]}, 'g^2/Hz', f'{where}[{i}]')
+        if not hz > 0:
+            raise ConfigError(f'{where}[{i}]: frequency {hz!r} Hz must be > 0 (log-log)')
+        if points and not hz > points[-1][0]:
+            raise ConfigError(f'{where}[{i}]: frequencies must increase ({hz!r} Hz after '
+                              f'{points[-1][0]!r} Hz)')
+        if hz > max_hz:
+            raise ConfigError(f'{where}[{i}]: {hz!r} Hz is above what the full model resolves '
+                              f'on its time grid ({max_hz:.6g} Hz, {MAX_VIBRATION_DRIVES:g} '
+                              'drive frequencies)')
+        if psd < 0:
+            raise ConfigError(f'{where}[{i}]: PSD {psd!r} g^2/Hz must be >= 0')
+        points.append((hz, psd))
+    return tuple(points)
+
+
+def _vibration(data: dict, drive_hz: float) -> Vibration:
+    """Validate the ``vibration`` section; ``drive_hz`` the drive frequency."""
+    where = 'vibration'
+    section = _optional_section(data, where, tuple(f.name for f in fields(Vibration)))
+    max_hz = MAX_VIBRATION_DRIVES * drive_hz
+    values: dict[str, Any] = {}
+    if section.get('random') is not None:
+        random = section['random']
+        if not isinstance(random, dict):
+            raise ConfigError(f'{where}.random: expected a mapping of axes, got {random!r}')
+        unknown = sorted(set(random) - set(AXES), key=str)
+        if unknown:
+            raise ConfigError(f'{where}.random.{unknown[0]}: not an axis (one of '
+                              f'{", ".join(AXES)})')
+        values['random'] = tuple((axis, _random_psd(random[axis], f'{where}.random.{axis}',
+                                                    max_hz))
+                                 for axis in AXES if axis in random)
+    if section.get('tones') is not None:
+        tones = []
+        entries = _entries(section['tones'], f'{where}.tones',
+                           ('axis', 'amplitude_g', 'frequency_hz'), ('phase_rad',))
+        for i, entry in enumerate(entries):
+            at = f'{where}.tones[{i}]'
+            amplitude = _number(entry, 'amplitude_g', at)
+            if not 0 <= amplitude <= MAX_VIBRATION_G:
+                raise ConfigError(f'{at}.amplitude_g: {amplitude!r} must be in [0, '
+                                  f'{MAX_VIBRATION_G:g}] g (a sign is a phase of pi)')
+            frequency = entry['frequency_hz']
+            if frequency != 'drive':
+                if isinstance(frequency, str):
+                    raise ConfigError(f"{at}.frequency_hz: expected a number or 'drive', got "
+                                      f'{frequency!r}')
+                frequency = _positive(entry, 'frequency_hz', at)
+                if frequency > max_hz:
+                    raise ConfigError(
+                        f'{at}.frequency_hz: {frequency!r} Hz is above what the full model '
+                        f'resolves on its time grid ({max_hz:.6g} Hz, '
+                        f'{MAX_VIBRATION_DRIVES:g} drive frequencies)')
+            phase = _number(entry, 'phase_rad', at) if 'phase_rad' in entry else 0.0
+            tones.append(Tone(axis=_axis(entry, at), amplitude_g=amplitude,
+                              frequency_hz=frequency, phase_rad=phase))
+        values['tones'] = tuple(tones)
+    if 'seed' in section:
+        seed = section['seed']
+        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+            raise ConfigError(f'{where}.seed: expected an integer in [0, 2^63), got {seed!r}')
+        values['seed'] = seed
+    return Vibration(**values)
+
+
+def _shock(data: dict, drive_hz: float) -> tuple[Shock, ...]:
+    """Validate the ``shock`` section: a list of half-sine pulses."""
+    where = 'shock'
+    if data.get(where) is None:
+        return ()
+    pulses = []
+    for i, entry in enumerate(_entries(data[where], where,
+                                       ('axis', 'peak_g', 'duration_ms', 'at_s'))):
+        at = f'{where}[{i}]'
+        peak = _number(entry, 'peak_g', at)
+        if not abs(peak) <= MAX_VIBRATION_G:
+            raise ConfigError(f'{at}.peak_g: |{peak!r}| must be <= {MAX_VIBRATION_G:g} g')
+        duration = _number(entry, 'duration_ms', at)
+        if not duration > 0:
+            raise ConfigError(f'{at}.duration_ms: must be > 0 (ms), got {duration!r}')
+        # a half-sine of duration D is a half cycle at 1 / (2 D)
+        shortest = 1e3 / (2 * MAX_VIBRATION_DRIVES * drive_hz)
+        if duration < shortest:
+            raise ConfigError(f'{at}.duration_ms: {duration!r} ms is shorter than the full '
+                              f'model resolves on its time grid ({shortest:.3g} ms)')
+        start = _number(entry, 'at_s', at)
+        if start < 0:
+            raise ConfigError(f'{at}.at_s: must be >= 0 (s, model time), got {start!r}')
+        pulses.append(Shock(axis=_axis(entry, at), peak_g=peak, duration_ms=duration,
+                            at_s=start))
+    return tuple(pulses)
+
+
 def _temperature(data: dict) -> Temperature:
     """Validate the ``temperature`` section (``../shared/MODEL.md`` section 9)."""
     where = 'temperature'
@@ -697,7 +897,8 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
 
     Sections ``device`` and ``drive`` (``../shared/MODEL.md`` 3a) are required,
     ``imperfections`` and ``calibration`` (section 8), ``noise``, ``readout`` and
-    ``temperature`` (section 9), ``output`` (section 12) optional; any other section or key
+    ``temperature`` (section 9), ``vibration`` and ``shock`` (section 10), ``output``
+    (section 12) optional; any other section or key
     is an error naming it.
     """
     if not isinstance(data, dict):
@@ -757,7 +958,8 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
                     imperfections=_imperfections(data, device), calibration=_calibration(data),
                     noise=_noise(data), temperature=_temperature(data))
     drive_hz = config.reference().w_d / (2 * math.pi)
-    config = replace(config, readout=_readout(data, drive_hz), output=_output(data, drive_hz))
+    config = replace(config, readout=_readout(data, drive_hz), output=_output(data, drive_hz),
+                     vibration=_vibration(data, drive_hz), shock=_shock(data, drive_hz))
     c3 = tilt_cubic_stiffness(config.coeffs)
     contact = device.gap / device.radius
     if 1.0 + 3.0 * c3 * contact**2 < 0.5:

@@ -9,8 +9,11 @@ segments of :func:`gyro_sim.model.inputs.fill_segment`, as offline), and returns
 the faults (:data:`FAULTS`: ``contact`` when the rim reaches the gap, ``over range`` beyond
 ``rate_range``, ``input limit`` when an input rate is beyond what the model carries,
 :func:`carried_rate`, and the model carries that rate instead). :meth:`Emulator.run` is
-the same for a batch. Both are one compiled call of one kernel per model (:func:`_slow_inputs`, :func:`_fast_inputs`) over the part's constants
-(:data:`PART`) and the run's state (:data:`STATE`), each one packed buffer with named fields.
+the same for a batch. Both are one compiled call of one kernel per model
+(:func:`_slow_inputs`, :func:`_fast_inputs`) over the part's constants (:data:`PART`) and
+the run's state (:data:`STATE`), each one packed buffer with named fields. The full and cubic
+models add the configured vibration and shock (:mod:`~gyro_sim.model.environment`) to the
+specific force in their own time.
 
 The slow model's state is the demodulated amplitude itself; the full and cubic models are
 integrated on the demodulation grid and demodulated causally, over whole drive periods. The
@@ -28,6 +31,7 @@ import numpy as np
 from gyro_sim.model import (
     coeffs,
     electronics,
+    environment,
     integrate,
     noise,
     output,
@@ -62,7 +66,8 @@ MODEL_QUADRATURE = 15  # quadrature 1, 2 (rad), likewise
 READING_SIZE = 17
 
 #: The part at its temperature, what the kernels read of it; the packed noise model
-#: (:func:`noise.noise_views`) follows these fields in the same buffer.
+#: (:func:`noise.noise_views`) follows these fields in the same buffer, then the environment
+#: (:func:`environment.pack`, its rows flat).
 PART = layout(
     'Part',
     ('model', ()),          # integrate.MODEL_INDEX of the full and cubic models; -1: slow
@@ -84,6 +89,8 @@ PART = layout(
     ('nl', (slow.NL_SIZE,)),
     ('readout', (electronics.R_SIZE,)),  # the factory calibration (electronics.read)
     ('kick_chol', (3, 3)),  # the full and cubic models' Brownian kicks
+    ('env_start', ()),      # where the environment's rows start in the buffer
+    ('env_rows', ()),       # how many (0: none)
 )
 
 #: A run's state; the bias processes (:func:`noise.initial_bias`) and scratch for the normal
@@ -445,6 +452,8 @@ def _demodulated_interval(part, state, v, tau0, tau1):
     model = int(part[PART.model.start])
     h = part[PART.grid_h.start]
     pickoff_std = part[PART.pickoff_std.start]
+    start, rows = int(part[PART.env_start.start]), int(part[PART.env_rows.start])
+    env = part[start:start + rows * environment.ROW.size].reshape((rows, environment.ROW.size))
     k = np.empty((integrate.RK_B.shape[0], 6))
     y = np.empty(6)
     k1 = int(math.floor(tau1 / h + 1e-9))
@@ -454,7 +463,7 @@ def _demodulated_interval(part, state, v, tau0, tau1):
         # the last point may lie up to 1e-9 h past tau1 (the tolerance above): taken at tau1
         target = min(point * h, tau1)
         if target > tau:
-            integrate.advance(model, x, tau, target, v.seg, c, integrate.STEPS_PER_PERIOD,
+            integrate.advance(model, x, tau, target, v.seg, c, env, integrate.STEPS_PER_PERIOD,
                               integrate.RK_A, integrate.RK_B, integrate.RK_C, k, y)
             tau = target
         if p[noise.P_BROWNIAN] != 0.0:
@@ -473,7 +482,7 @@ def _demodulated_interval(part, state, v, tau0, tau1):
             if zd[0] == zd[0]:
                 _chain_read(v, zd[1], zd[0], part[PART.period_s.start], point // n, 0)
     if tau1 > tau:
-        integrate.advance(model, x, tau, tau1, v.seg, c, integrate.STEPS_PER_PERIOD,
+        integrate.advance(model, x, tau, tau1, v.seg, c, env, integrate.STEPS_PER_PERIOD,
                           integrate.RK_A, integrate.RK_B, integrate.RK_C, k, y)
     state[STATE.grid_k.start] = k1
 
@@ -543,6 +552,7 @@ class Emulator:
                  initial: np.ndarray | None = None):
         if model not in MODELS:
             raise ValueError(f'unknown model {model!r} (one of {", ".join(MODELS)})')
+        environment.check_model(config, model)
         self.config = config
         self.model = model
         self._rate_range = rate_range
@@ -608,10 +618,12 @@ class Emulator:
             h = 2 * math.pi / part.coeffs.nu / electronics.DEMOD_SAMPLES
             fields.update(grid_h=h, period_s=2 * math.pi / part.w_d,
                           pickoff_std=self.config.noise.pickoff * math.sqrt(sc.w_t / (2 * h)))
+        env = environment.pack(part) if self.model != 'slow' else environment.NONE
+        fields.update(env_start=PART.size + self._noise.buf.size, env_rows=env.shape[0])
         for name, value in fields.items():
             field = getattr(PART, name)
             buf[field.start:field.stop] = np.ravel(value)
-        return np.concatenate([buf, self._noise.buf])
+        return np.concatenate([buf, self._noise.buf, env.ravel()])
 
     @property
     def rate_range(self) -> float:

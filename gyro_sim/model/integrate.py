@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gyro_sim.model import cubic, full
+from gyro_sim.model import cubic, environment, full
 from gyro_sim.model.coeffs import Coeffs
 from gyro_sim.model.inputs import F, F_DOT, OM, OM_DOT, SEGMENT_SIZE, TAU0
 from gyro_sim.model.jit import jit
@@ -68,14 +68,22 @@ class PrescribedBounce(NamedTuple):
 # The kernels select the equations of motion by an index rather than taking them as a function
 # argument or closing over them: numba caches neither of those across processes.
 @jit
-def derivatives(model, tau, x, seg, c):
-    """First-order form ``x' = (alpha', alpha'', beta', beta'', zeta', zeta'')``, a tuple."""
+def derivatives(model, tau, x, seg, c, env):
+    """
+    First-order form ``x' = (alpha', alpha'', beta', beta'', zeta', zeta'')``, a tuple.
+
+    The specific force is the segment's plus the environment's at ``tau`` (``env``: rows of
+    :func:`gyro_sim.model.environment.pack`; empty, the segment's alone).
+    """
     dt = tau - seg[TAU0]
     om = (seg[OM] + seg[OM_DOT] * dt, seg[OM + 1] + seg[OM_DOT + 1] * dt,
           seg[OM + 2] + seg[OM_DOT + 2] * dt)
     om_dot = (seg[OM_DOT], seg[OM_DOT + 1], seg[OM_DOT + 2])
     f = (seg[F] + seg[F_DOT] * dt, seg[F + 1] + seg[F_DOT + 1] * dt,
          seg[F + 2] + seg[F_DOT + 2] * dt)
+    if env.shape[0]:
+        e1, e2, e3 = environment.specific_force(tau, env)
+        f = (f[0] + e1, f[1] + e2, f[2] + e3)
     if model == 0:
         a, b, z = full.accelerations(tau, x, om, om_dot, f, c)
     else:
@@ -84,9 +92,9 @@ def derivatives(model, tau, x, seg, c):
 
 
 @jit
-def rhs(model, tau, x, seg, c, out):
+def rhs(model, tau, x, seg, c, env, out):
     """:func:`derivatives` into the array ``out`` (6)."""
-    out[0], out[1], out[2], out[3], out[4], out[5] = derivatives(model, tau, x, seg, c)
+    out[0], out[1], out[2], out[3], out[4], out[5] = derivatives(model, tau, x, seg, c, env)
 
 
 @jit(inline=True)
@@ -111,11 +119,12 @@ def _combine_stages(x, h, rk_b, k, n):
 
 
 @jit(inline=True)
-def rk_steps(model, x, tau0, tau1, n_steps, seg, c, rk_a, rk_b, rk_c, k, y, bounce):
+def rk_steps(model, x, tau0, tau1, n_steps, seg, c, env, rk_a, rk_b, rk_c, k, y, bounce):
     """
     Advance ``x`` in place from tau0 to tau1 by ``n_steps`` equal explicit Runge-Kutta steps.
 
-    The tableau is ``rk_a`` (stages x stages), ``rk_b``, ``rk_c`` (stages); ``k``
+    ``env``: the environment's rows (:func:`derivatives`). The tableau is ``rk_a``
+    (stages x stages), ``rk_b``, ``rk_c`` (stages); ``k``
     (stages x 6) and ``y`` (6) are scratch. ``bounce`` None integrates all six states; a
     :class:`PrescribedBounce` imposes the bounce at every stage and integrates the tilts
     ``x[:4]`` only (the linearization of :mod:`gyro_sim.model.stability`). numba compiles the
@@ -136,7 +145,7 @@ def rk_steps(model, x, tau0, tau1, n_steps, seg, c, rk_a, rk_b, rk_c, k, y, boun
                 y[5] = -bounce.amplitude * bounce.w * math.sin(arg)
             # into k[s] by index: a row view would cost a reference count per stage
             k[s, 0], k[s, 1], k[s, 2], k[s, 3], k[s, 4], k[s, 5] = derivatives(
-                model, t, y, seg, c)
+                model, t, y, seg, c, env)
         if bounce is None:
             _combine_stages(x, h, rk_b, k, 6)
         else:
@@ -144,15 +153,15 @@ def rk_steps(model, x, tau0, tau1, n_steps, seg, c, rk_a, rk_b, rk_c, k, y, boun
 
 
 @jit
-def advance(model, x, tau0, tau1, seg, c, steps_per_period, rk_a, rk_b, rk_c, k, y):
+def advance(model, x, tau0, tau1, seg, c, env, steps_per_period, rk_a, rk_b, rk_c, k, y):
     """Advance ``x`` in place from tau0 to tau1; ``k`` (stages x 6), ``y`` (6) scratch."""
     period = 2.0 * math.pi / max(c.nu, 1e-3)
     n = max(1, int(math.ceil((tau1 - tau0) / period * steps_per_period - 1e-9)))
-    rk_steps(model, x, tau0, tau1, n, seg, c, rk_a, rk_b, rk_c, k, y, None)
+    rk_steps(model, x, tau0, tau1, n, seg, c, env, rk_a, rk_b, rk_c, k, y, None)
 
 
 @jit
-def sample(model, x, tau_edges, segments, tau_out, c, steps_per_period, rk_a, rk_b, rk_c,
+def sample(model, x, tau_edges, segments, tau_out, c, env, steps_per_period, rk_a, rk_b, rk_c,
            out):
     """Integrate across segments, writing the state at each ``tau_out`` into ``out``."""
     k = np.empty((rk_b.shape[0], 6))
@@ -168,8 +177,8 @@ def sample(model, x, tau_edges, segments, tau_out, c, steps_per_period, rk_a, rk
             target = t_end
             if i_out < tau_out.shape[0] and tau_out[i_out] < t_end:
                 target = tau_out[i_out]
-            advance(model, x, tau, target, segments[i], c, steps_per_period, rk_a, rk_b, rk_c,
-                    k, y)
+            advance(model, x, tau, target, segments[i], c, env, steps_per_period, rk_a, rk_b,
+                    rk_c, k, y)
             tau = target
             while i_out < tau_out.shape[0] and tau_out[i_out] <= tau:
                 out[i_out, :] = x
@@ -180,7 +189,8 @@ def sample(model, x, tau_edges, segments, tau_out, c, steps_per_period, rk_a, rk
 def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0: np.ndarray,
           tau_out: np.ndarray, steps_per_period: int = STEPS_PER_PERIOD,
           method: str = 'rk8', rtol: float = 1e-11,
-          progress: Callable[[float], None] | None = None) -> np.ndarray:
+          progress: Callable[[float], None] | None = None,
+          env: np.ndarray = environment.NONE) -> np.ndarray:
     """
     Integrate ``model`` from ``tau_edges[0]`` and return the states at ``tau_out`` (sorted).
 
@@ -188,6 +198,7 @@ def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0
     ``[tau_edges[i], tau_edges[i+1]]``. ``method='rk8'`` is the compiled fixed-step
     integrator; ``'scipy'`` is ``solve_ivp(DOP853)`` at ``rtol``, the reference.
     ``progress`` is called with the fraction done, about a hundred times in a long run.
+    ``env``: the vibration and shock (:func:`gyro_sim.model.environment.pack`), none by default.
     """
     segments = np.atleast_2d(np.asarray(segments, dtype=float))
     if segments.shape[1] != SEGMENT_SIZE:
@@ -200,7 +211,7 @@ def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0
     out = np.full((len(tau_out), 6), np.nan)
     x = np.array(x0, dtype=float)
     if method == 'scipy':
-        return _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, out)
+        return _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, env, out)
     if method != 'rk8':
         raise ValueError(f'unknown method {method!r} (rk8 or scipy)')
     index = MODEL_INDEX[model]
@@ -211,8 +222,8 @@ def solve(model: str, c: Coeffs, segments: np.ndarray, tau_edges: np.ndarray, x0
         rows = slice(bounds[n], bounds[n + 1])  # a slice, so that `out[rows]` is a view
         t_end = tau_out[bounds[n + 1] - 1] if bounds[n + 1] > bounds[n] else tau_edges[-1]
         edges, segs = _clip_segments(tau_edges, segments, tau, t_end)
-        sample(index, x, edges, segs, tau_out[rows], c, steps_per_period, RK_A, RK_B, RK_C,
-               out[rows])
+        sample(index, x, edges, segs, tau_out[rows], c, env, steps_per_period, RK_A, RK_B,
+               RK_C, out[rows])
         tau = t_end
         if progress is not None:
             progress((n + 1) / (len(bounds) - 1))
@@ -228,7 +239,7 @@ def _clip_segments(tau_edges, segments, t0, t1):
     return edges, np.ascontiguousarray(segments[i0:i1])
 
 
-def _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, out):
+def _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, env, out):
     # The reference path only: scipy.integrate costs 0.6 s to import (see _dop853_tableau).
     from scipy.integrate import solve_ivp
 
@@ -236,7 +247,7 @@ def _solve_scipy(model, c, segments, tau_edges, x, tau_out, rtol, out):
 
     def f(tau, y, seg):
         dy = np.empty(6)
-        rhs(index, tau, y, seg, c, dy)
+        rhs(index, tau, y, seg, c, env, dy)
         return dy
 
     out[tau_out <= tau_edges[0]] = x
@@ -264,15 +275,17 @@ class Stepper:
     Preallocates its scratch arrays once, so a step allocates nothing.
     """
 
-    def __init__(self, model: str, c: Coeffs, steps_per_period: int = STEPS_PER_PERIOD):
+    def __init__(self, model: str, c: Coeffs, steps_per_period: int = STEPS_PER_PERIOD,
+                 env: np.ndarray = environment.NONE):
         self._model = MODEL_INDEX[model]
         self.c = c
+        self.env = env
         self.steps_per_period = steps_per_period
         self._k = np.empty((RK_B.shape[0], 6))
         self._y = np.empty(6)
 
     def step(self, x: np.ndarray, seg: np.ndarray, tau0: float, tau1: float) -> np.ndarray:
         """Advance ``x`` in place from ``tau0`` to ``tau1`` under input segment ``seg``."""
-        advance(self._model, x, tau0, tau1, seg, self.c, self.steps_per_period, RK_A, RK_B,
-                RK_C, self._k, self._y)
+        advance(self._model, x, tau0, tau1, seg, self.c, self.env, self.steps_per_period, RK_A,
+                RK_B, RK_C, self._k, self._y)
         return x

@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from gyro_sim.model import electronics, integrate, slow
+from gyro_sim.model import electronics, environment, integrate, slow
 from gyro_sim.model.inputs import F3, Inputs, OM
 from gyro_sim.model.params import Config
 
@@ -48,10 +48,12 @@ def run(config: Config, inputs: Inputs, duration: float, sample_rate: float,
     Simulate ``duration`` seconds and sample at ``sample_rate`` Hz, from t = 0.
 
     ``initial`` is the SI state (alpha, alpha_rate, beta, beta_rate, z, z_rate); zeros if
-    None. ``progress`` is called with the fraction done.
+    None. ``progress`` is called with the fraction done. The configuration's vibration and
+    shock act on the full and cubic models (:mod:`~gyro_sim.model.environment`, time 0 here).
     """
     if model not in MODELS:
         raise ValueError(f'unknown model {model!r} (one of {", ".join(MODELS)})')
+    environment.check_model(config, model)
     n = int(math.floor(duration * sample_rate + 1e-9)) + 1
     if n < 2:
         raise ValueError(f'duration {duration} s at {sample_rate} Hz gives fewer than 2 samples')
@@ -73,7 +75,8 @@ def _run_fast(config, model, tau_edges, segs, tau, x0, progress):
     fine = np.arange(0.0, tau[-1] + per / electronics.DEMOD_SAMPLES / 2,
                      per / electronics.DEMOD_SAMPLES)
     grid = np.union1d(fine, tau)
-    states = integrate.solve(model, c, segs, tau_edges, x0, grid, progress=progress)
+    states = integrate.solve(model, c, segs, tau_edges, x0, grid, progress=progress,
+                             env=environment.pack(config))
     on_fine = np.isin(grid, fine)
     # The demodulator averages over whole drive periods and updates at each period's end;
     # samples in between interpolate linearly (NaN before the first period has ended).

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from gyro_sim.model import electronics, integrate, mat4, setup_cache, slow
+from gyro_sim.model import electronics, environment, integrate, mat4, setup_cache, slow
 from gyro_sim.model.coeffs import Coeffs, drive_period, potential_coeffs, tilt_cubic_stiffness
 from gyro_sim.model.inputs import SEGMENT_SIZE
 from gyro_sim.model.jit import jit
@@ -51,10 +51,11 @@ def _transition(model, tau0, tau1, n_steps, bounce, c, delta, rk_a, rk_b, rk_c, 
     y = np.empty(6)
     x = np.empty(6)
     seg = np.zeros(SEGMENT_SIZE)
+    env = np.zeros((0, environment.ROW.size))  # no vibration: the rotor at rest
     for col in range(4):
         x[:] = 0.0
         x[col] = delta
-        integrate.rk_steps(model, x, tau0, tau1, n_steps, seg, c, rk_a, rk_b, rk_c, k, y,
+        integrate.rk_steps(model, x, tau0, tau1, n_steps, seg, c, env, rk_a, rk_b, rk_c, k, y,
                            bounce)
         for m in range(4):
             out[m, col] = x[m] / delta

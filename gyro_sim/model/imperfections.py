@@ -260,6 +260,56 @@ def _read(config: Config, gains: np.ndarray, z: np.ndarray) -> tuple[np.ndarray,
     return rates[0], quadrature[0]
 
 
+def drive_band_rate(config: Config) -> np.ndarray:
+    """
+    Leading-order rate error (rad/s) per g of a drive-frequency tone (``docs/vibration.md`` V2).
+
+    ``m d a / (I3 Phi wd)`` for ``a = 1 g``: the tone's lever torque over the Coriolis torque
+    per unit rate; a (3,) array by tone axis (E1, E2: the axial offset ``d3``; E3: the in-plane
+    offset ``|d_par|`` times the bounce's factor ``w_b^2 / (w_b^2 - wd^2)``).
+    """
+    d, im = config.device, config.imperfections
+    per = d.mass * STANDARD_GRAVITY / (d.inertia_axial * config.coeffs.phi_amp * config.w_d)
+    d1, d2, d3 = im.mass_offset
+    bounce = config.w_b**2 / (config.w_b**2 - config.w_d**2)
+    return per * np.array([abs(d3), abs(d3), math.hypot(d1, d2) * abs(bounce)])
+
+
+def drive_band_forcing(config: Config, axis: int, amplitude: float,
+                       phase: float) -> tuple[complex, complex]:
+    """
+    ``(F_beta, F_alpha)`` of eq. 2 for a tone ``amplitude sin(wd t + phase)`` (m/s^2) on E(axis+1).
+
+    The mass offset's lever torque (``docs/vibration.md`` V1): E1 ``-m d3 f1`` on beta, E2
+    ``+m d3 f2`` on alpha, E3 ``+m d1 f3`` on beta and ``-m d2 f3`` on alpha with ``f3``
+    amplified by the bounce's ``w_b^2 / (w_b^2 - wd^2)``. A torque ``-(C cos + S sin)(nu tau)``
+    is ``F = (C - i S) / 2``.
+    """
+    c = config.coeffs
+    a = amplitude / (config.device.radius * config.w_t**2) / c.iota
+    lever = -0.5j * a * np.exp(1j * phase)  # F of a torque -a sin(nu tau + phase)
+    if axis == 0:
+        return c.d3 * lever, 0j
+    if axis == 1:
+        return 0j, -c.d3 * lever
+    bounce = config.w_b**2 / (config.w_b**2 - config.w_d**2)
+    return -c.d1 * bounce * lever, c.d2 * bounce * lever
+
+
+def drive_band_error(config: Config, axis: int, amplitude: float,
+                     phase: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Rates (rad/s) and quadratures (rad) a drive tone adds to a reading (``docs/vibration.md`` V3).
+
+    The forcing of :func:`drive_band_forcing` through the coupled first-order response
+    (eq. 14) and the readout (pickoff, phase error, calibrated gains: eqs. 12, 13).
+    """
+    gains = pickoff_mixing(config, mechanical_gain_matrix(config))
+    g_mix = pickoff_mixing(config, ((1.0, 0.0), (0.0, 1.0)))
+    z = coupled_response(config, *drive_band_forcing(config, axis, amplitude, phase))
+    return _read(config, gains, g_mix @ z)
+
+
 def closed_forms(config: Config) -> dict[str, Any]:
     """
     Return the per-axis closed-form table for ``gyro-sim calibrate`` (eq. 15).

@@ -15,7 +15,7 @@ import yaml
 from gyro_sim import resources
 from gyro_sim.errors import ConfigError
 from gyro_sim.model import environment, imperfections, integrate, params, simulate
-from gyro_sim.model.emulator import Emulator
+from gyro_sim.model.emulator import Emulator, FAULTS
 from gyro_sim.model.inputs import Inputs
 
 G0 = params.STANDARD_GRAVITY
@@ -311,3 +311,54 @@ def test_the_lever_and_the_coriolis_torque_from_the_lagrangian():
                        - (j + d_inertia + 2 * d2**2 / iota)) == 0
     assert sp.simplify(res[1].diff(o1).diff(phi_d).subs(rest)
                        - (-j + d_inertia - 2 * d1**2 / iota)) == 0
+
+
+# shock -------------------------------------------------------------------------------
+
+def _shocked(mapping, peak_g, duration=0.1, rate_hz=2000.0):
+    """Full-model readings with a 1 ms half-sine on E3 at 20 ms (none for ``peak_g`` 0)."""
+    data = copy.deepcopy(mapping)
+    if peak_g:
+        data['shock'] = [{'axis': 'E3', 'peak_g': peak_g, 'duration_ms': 1.0, 'at_s': 0.02}]
+    t = np.arange(int(round(duration * rate_hz)) + 1) / rate_hz
+    f = np.tile([0.0, 0.0, G0], (len(t), 1))
+    config = params.config_from_dict(data)
+    return t, Emulator(config, 'full').run(t, np.zeros((len(t), 3)), f), config
+
+
+def test_a_shock_reaches_the_gap_at_the_quasi_static_level(fabricated_mapping):
+    """
+    A 1 ms pulse is slow for the bounce (period 0.09 ms): contact at ``gap w_b^2 / g0``.
+
+    2477 g for the preset; 5 % below it the rim stays clear, 5 % above the ``contact`` fault
+    appears at the pulse's peak and clears after it.
+    """
+    config = params.config_from_dict(fabricated_mapping)
+    level = config.device.gap * config.w_b**2 / G0
+    assert level == pytest.approx(2477, rel=1e-3)
+    _, below, _ = _shocked(fabricated_mapping, 0.95 * level, duration=0.03)
+    assert not any('contact' in FAULTS[k] for k in below.faults)
+    t, above, _ = _shocked(fabricated_mapping, 1.05 * level, duration=0.03)
+    touching = np.array(['contact' in FAULTS[k] for k in above.faults])
+    assert touching.any()
+    assert np.all((t[touching] >= 0.02) & (t[touching] <= 0.021))  # during the pulse only
+
+
+def test_after_a_shock_the_rotor_rings_down_over_2q_over_w_t(fabricated_mapping):
+    """
+    The amplitudes' deviation from the unshocked run decays as ``exp(-t w_t / (2 Q))``.
+
+    Fitted over 25 to 100 ms after a pulse to the gap: the decay rate is within 3 % of
+    ``w_t / (2 Q) = 64.5 /s`` (measured 0.5 %; the beat of the drive against the detuned tilt
+    resonance modulates the envelope, which the fit averages).
+    """
+    level = 1.05 * 2477
+    t, ref, config = _shocked(fabricated_mapping, 0.0)
+    _, shocked, _ = _shocked(fabricated_mapping, level)
+    deviation = np.linalg.norm(
+        (shocked.model_in_phase - ref.model_in_phase)
+        + 1j * (shocked.model_quadrature - ref.model_quadrature), axis=1)
+    window = (t > 0.025) & (t < 0.1)
+    decay = -np.polyfit(t[window], np.log(deviation[window]), 1)[0]
+    assert decay == pytest.approx(config.w_t / (2 * config.device.q_tilt), rel=0.03)
+    assert np.abs(shocked.rate - ref.rate)[t > 0.02].max() > 1.0  # rad/s: a real upset

@@ -60,8 +60,7 @@ def pack(config: Config) -> np.ndarray:
 
 def check_model(config: Config, model: str) -> None:
     """Raise ValueError when ``model`` does not carry the configured vibration or shock."""
-    if config.vibration.random and config.vibration.any and any(
-            psd != 0.0 for _, points in config.vibration.random for _, psd in points):
+    if any(psd != 0.0 for _, points in config.vibration.random for _, psd in points):
         raise ValueError('vibration.random: a random vibration is not integrated by any model '
                          'yet (tones and shocks are, by the full and cubic models)')
     if config.environment and model not in CARRIED_BY:

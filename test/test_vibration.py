@@ -122,9 +122,9 @@ def test_the_slow_model_refuses_an_environment(default_mapping):
     """No silent ignoring: the slow model names the models that carry vibration and shock."""
     config = params.config_from_dict(_with(default_mapping, vibration={'tones': [TONE]}))
     message = r"model 'slow' does not carry vibration or shock .* the full and cubic models do"
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ConfigError, match=message):
         Emulator(config, 'slow')
-    with pytest.raises(ValueError, match=message):
+    with pytest.raises(ConfigError, match=message):
         simulate.run(config, Inputs.still(), 0.01, 1000.0, 'slow')
     quiet = params.config_from_dict(_with(default_mapping,
                                           vibration={'tones': [{**TONE, 'amplitude_g': 0.0}]}))
@@ -134,7 +134,7 @@ def test_the_slow_model_refuses_an_environment(default_mapping):
 def test_a_random_vibration_is_refused_until_a_model_integrates_it(default_mapping):
     config = params.config_from_dict(_with(default_mapping, vibration={
         'random': {'E1': [[20.0, 0.01], [2000.0, 0.01]]}}))
-    with pytest.raises(ValueError, match=r'^vibration\.random: a random vibration is not'):
+    with pytest.raises(ConfigError, match=r'^vibration\.random: a random vibration is not'):
         Emulator(config, 'full')
 
 

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from gyro_sim.errors import ConfigError
 from gyro_sim.model.jit import jit
 from gyro_sim.model.layout import layout
 from gyro_sim.model.params import AXES, Config, STANDARD_GRAVITY
@@ -59,12 +60,12 @@ def pack(config: Config) -> np.ndarray:
 
 
 def check_model(config: Config, model: str) -> None:
-    """Raise ValueError when ``model`` does not carry the configured vibration or shock."""
+    """Raise ConfigError when ``model`` does not carry the configured vibration or shock."""
     if any(psd != 0.0 for _, points in config.vibration.random for _, psd in points):
-        raise ValueError('vibration.random: a random vibration is not integrated by any model '
+        raise ConfigError('vibration.random: a random vibration is not integrated by any model '
                          'yet (tones and shocks are, by the full and cubic models)')
     if config.environment and model not in CARRIED_BY:
-        raise ValueError(f'model {model!r} does not carry vibration or shock (the vibration: '
+        raise ConfigError(f'model {model!r} does not carry vibration or shock (the vibration: '
                          f'and shock: sections); the {" and ".join(CARRIED_BY)} models do')
 
 

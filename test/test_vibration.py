@@ -176,6 +176,27 @@ def test_the_tone_does_not_depend_on_the_input_rate(default_mapping):
                                atol=1e-9 * abs(fast.rate[-1, 0]))
 
 
+def test_the_highest_tone_is_resolved_on_the_models_grid(fabricated_mapping):
+    """
+    A 100 g tone at the highest frequency accepted (3 drive frequencies, 8 steps a cycle).
+
+    Doubling the steps moves the trajectory by 4e-10 of its size, as much as without the tone
+    (the drive sets the step): 1e-8 is the bound.
+    """
+    base = params.config_from_dict(fabricated_mapping)
+    top = params.MAX_VIBRATION_DRIVES * base.w_d / (2 * math.pi)
+    config = params.config_from_dict(_with(fabricated_mapping, vibration={'tones': [
+        {'axis': 'E1', 'amplitude_g': 100.0, 'frequency_hz': top, 'phase_rad': 0.3}]}))
+    sc = config.scaling
+    tau = np.linspace(0.0, sc.tau(0.002), 41)
+    seg = Inputs.still().segment(0.0, sc)[None, :]
+    runs = [integrate.solve('full', config.coeffs, seg, tau[[0, -1]], np.zeros(6), tau,
+                            steps_per_period=n, env=environment.pack(config)) for n in (24, 48)]
+    beta = runs[1][:, 2]
+    assert np.abs(beta).max() > 1e-6  # the tone tilts the rotor
+    assert np.abs(runs[0][:, 2] - beta).max() < 1e-8 * np.abs(beta).max()
+
+
 def test_the_emulator_and_simulate_integrate_the_same_environment(default_mapping):
     config = params.config_from_dict(_with(
         default_mapping, vibration={'tones': [{**TONE, 'amplitude_g': 100.0}]},

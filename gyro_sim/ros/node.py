@@ -294,6 +294,12 @@ class GyroNode(Node):
         return [name + reason for name, config in zip(self._part_names, self.configs)
                 for reason in slow.validity(config, self._max_rate, self._max_tilt)]
 
+    def _emulators(self) -> list:
+        """Return each part's emulator now (a restart makes new ones)."""
+        if isinstance(self.processor, board.Board):
+            return [part.emulator for part in self.processor.parts]
+        return [self.processor.emulator]
+
     # diagnostics ------------------------------------------------------------------------
 
     def _publish_diagnostics(self) -> None:
@@ -309,7 +315,9 @@ class GyroNode(Node):
             'config_file': self.params['config_file'],
             'slow model validity': '; '.join(self._validity) or 'inside its regime',
             # in-plane rates beyond it saturate there, with the fault 'input limit'
-            'input limit (rad/s)': f'{self.processor.emulator.carried_rate:.6g}',
+            'input limit (rad/s)': ', '.join(
+                f'{name}{emulator.carried_rate:.6g}'
+                for name, emulator in zip(self._part_names, self._emulators())),
             'tilt stability at this drive': self._stability.message,
             'real-time factor (simulated s / callback s)':
                 'n/a' if factor is None else f'{factor:.3g}',

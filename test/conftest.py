@@ -9,6 +9,7 @@ the package with colcon (they take ``install_base``) ``build``: ``make test-fast
 others.
 """
 
+from contextlib import closing
 import os
 from pathlib import Path
 
@@ -38,3 +39,11 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.dds)
         if 'install_base' in fixtures:
             item.add_marker(pytest.mark.build)
+
+
+@pytest.fixture
+def harness():
+    """Yield a live test's publishers and subscribers (test_node.Harness), then close them."""
+    from test_node import Harness  # here, not at import: test_node loads rclpy
+    with closing(Harness()) as h:
+        yield h

@@ -25,7 +25,6 @@ from sensor_msgs.msg import Imu
 from test_node import (
     _node_command,
     gyro_node,
-    Harness,
     imu_msg,
     READY_TIMEOUT_S,
     RECORD_PACE_S,
@@ -255,15 +254,6 @@ def test_gyro_node_with_an_assembly_publishes_the_board_and_each_part_and_record
     assert 'check: passed (exact: bit for bit)' in out
     assert any(line.split()[:2] == ['/gyro/z/rate_error', str(len(stamps))]
                for line in out.splitlines()), out
-
-
-@pytest.fixture
-def harness():
-    h = Harness()
-    try:
-        yield h
-    finally:
-        h.close()
 
 
 def test_topics_of_an_assembly_are_the_boards_imu_and_each_parts_outputs_under_its_name():

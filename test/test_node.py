@@ -215,15 +215,6 @@ class Harness:
         rclpy.shutdown(context=self.context)
 
 
-@pytest.fixture
-def harness():
-    h = Harness()
-    try:
-        yield h
-    finally:
-        h.close()
-
-
 def imu_msg(stamp_ns: int, w, f=GRAVITY, frame_id: str = 'substrate') -> Imu:
     msg = Imu()
     conversions.ns_to_stamp(stamp_ns, msg.header.stamp)

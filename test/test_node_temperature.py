@@ -12,12 +12,10 @@ tolerance of 20 % applies). The real-time figures at 1 kHz (drops, CPU, with and
 ramp) are bench rows (``bench/node_latency.py --ramp``, ``bench/run.py``), not timed tests.
 """
 
-from contextlib import closing
 import subprocess
 import time
 
 import numpy as np
-import pytest
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Temperature
 import test_node
@@ -30,12 +28,6 @@ from gyro_sim.ros import recording
 SECONDS = 2.0
 TEMPERATURE_EVERY = 10  # one temperature message per 10 Imu inputs: 100 Hz, 0.01 K each
 RAMP_K_PER_S = 1.0
-
-
-@pytest.fixture
-def harness():
-    with closing(test_node.Harness()) as h:
-        yield h
 
 
 def test_a_temperature_ramp_keeps_real_time_at_1_khz_records_and_replays(harness, ros_env,

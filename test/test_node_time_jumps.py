@@ -7,14 +7,12 @@ integrated, and an offline :class:`~gyro_sim.ros.processor.Processor` fed exactl
 restarted where the node restarted, must give the same outputs bit for bit.
 """
 
-from contextlib import closing
 from pathlib import Path
 import signal
 import subprocess
 import sys
 
 import numpy as np
-import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
@@ -23,7 +21,6 @@ from test_node import (
     BASE_NS,
     EXIT_TIMEOUT_S,
     gyro_node,
-    Harness,
     imu_msg,
     outputs,
     PERIOD_NS,
@@ -39,12 +36,6 @@ REPO_ROOT = Path(__file__).resolve().parent.parent
 LOOP_BAG = REPO_ROOT / 'bags' / 'demo_turntable.mcap'  # 601 inputs at 1 kHz, 0.6 s
 LOOP_RATE = '0.5'  # an input every 2 ms of wall time, the pace of test_node.py
 PASS_WALL_S = 1.2  # one pass of LOOP_BAG at LOOP_RATE
-
-
-@pytest.fixture
-def harness():
-    with closing(Harness()) as h:
-        yield h
 
 
 def _bag_inputs(bag: Path) -> tuple[dict[int, Imu], tuple]:

@@ -352,15 +352,6 @@ def test_a_recording_with_the_stage_replays_bit_for_bit(tmp_path, capsys):
 
 # the node over DDS ---------------------------------------------------------------------
 
-@pytest.fixture
-def harness():
-    h = test_node.Harness()
-    try:
-        yield h
-    finally:
-        h.close()
-
-
 def _noisy_config_file(tmp_path, **stage) -> str:
     data = load_config('default').with_noise(rate_white=N_WHITE, seed=21).to_dict()
     data['output'] = stage

@@ -7,24 +7,16 @@ fails with ``EFBIG`` instead of killing the process, just as a write to a full d
 with ``ENOSPC``. The bag up to that point must replay.
 """
 
-from contextlib import closing
 import resource
 import signal
 
-import pytest
-from test_node import BASE_NS, gyro_node, Harness, imu_msg, outputs, PERIOD_NS, RECORD_PACE_S
+from test_node import BASE_NS, gyro_node, imu_msg, outputs, PERIOD_NS, RECORD_PACE_S
 
 from gyro_sim import cli
 from gyro_sim.bag.reader import BagReader
 
 LIMIT_BYTES = 100_000  # about two chunks: some 1000 inputs with their outputs
 INPUTS = 1800
-
-
-@pytest.fixture
-def harness():
-    with closing(Harness()) as h:
-        yield h
 
 
 def _disk_full_after_limit() -> None:

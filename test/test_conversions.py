@@ -2,6 +2,8 @@
 
 import math
 
+from hypothesis import given
+from hypothesis import strategies as st
 import numpy as np
 import pytest
 
@@ -108,3 +110,12 @@ def test_rate_variance_is_the_parameter_squared_or_the_error_budget():
     # 1 % of the rate read on E1; the E2 reading is near zero: the floor
     assert budget[0] == pytest.approx((0.01 * abs(reading.rate[0])) ** 2, rel=1e-12)
     assert abs(reading.rate[1]) < 1e-2 and budget[1] == rules.MIN_RATE_STDDEV ** 2
+
+
+_COMPONENT = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
+
+
+@given(st.lists(_COMPONENT, min_size=6, max_size=6))
+def test_the_mountings_cross_product_is_np_cross_bit_for_bit(values):
+    a, b = np.array(values[:3]), np.array(values[3:])
+    np.testing.assert_array_equal(rules.cross(a, b), np.cross(a, b))

@@ -83,6 +83,13 @@ def input_problem(w, other, other_limit: float) -> str | None:
     return None
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Return ``a x b`` of two 3-vectors: np.cross's arithmetic, without its ~25 us a call."""
+    a1, a2, a3 = a.tolist()
+    b1, b2, b3 = b.tolist()
+    return np.array((a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1))
+
+
 class Mounting:
     """
     Input-frame motion to the sensor frame E: rotation, lever arm, twist's specific force.
@@ -113,7 +120,7 @@ class Mounting:
         if self._prev_v is not None and t_ns > self._prev_v[0]:
             a = (v - self._prev_v[1]) / ((t_ns - self._prev_v[0]) * 1e-9)
         self._prev_v = (t_ns, v)
-        return self.gravity + a + np.cross(w, v)
+        return self.gravity + a + cross(w, v)
 
     def to_sensor(self, t_ns: int, w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return ``(w, f)`` in E for an accepted input at ``t_ns`` (input frame in)."""
@@ -122,7 +129,7 @@ class Mounting:
             w_dot = np.zeros(3)
             if self._prev_w is not None and t_ns > self._prev_w[0]:
                 w_dot = (w - self._prev_w[1]) / ((t_ns - self._prev_w[0]) * 1e-9)
-            f = f + np.cross(w_dot, r) + np.cross(w, np.cross(w, r))
+            f = f + cross(w_dot, r) + cross(w, cross(w, r))
         self._prev_w = (t_ns, w)
         if self.rotation is not None:
             return self.rotation @ w, self.rotation @ f

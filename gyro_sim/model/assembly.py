@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from gyro_sim.errors import ConfigError
-from gyro_sim.model.params import Config, config_from_dict
+from gyro_sim.model.params import check_seed, Config, config_from_dict
 from gyro_sim.model.rotation import angle, matrix_rpy, rpy_matrix
 
 #: The top-level key that makes a YAML file an assembly rather than a part's configuration.
@@ -184,9 +184,7 @@ def _part(data: Any, where: str, load: Callable[[str], Config]) -> Part:
     if not isinstance(name, str) or not NAME_PATTERN.fullmatch(name):
         raise ConfigError(f'{where}.name: expected a ROS name token (a letter, then letters, '
                           f'digits or _), got {name!r}')
-    seed = section['seed']
-    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-        raise ConfigError(f'{where}.seed: expected an integer in [0, 2^63), got {seed!r}')
+    seed = check_seed(section['seed'], f'{where}.seed')
     reference = section['config']
     try:
         if isinstance(reference, dict):  # inline, as a recording holds it

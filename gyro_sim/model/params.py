@@ -556,6 +556,13 @@ def _non_negative(section: dict, key: str, where: str, unit: str) -> float:
     return value
 
 
+def check_seed(seed: Any, where: str) -> int:
+    """Validate a seed of the counter-based generator: an integer in [0, 2^63)."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
+        raise ConfigError(f'{where}: expected an integer in [0, 2^63), got {seed!r}')
+    return seed
+
+
 def _noise(data: dict) -> Noise:
     """Validate the ``noise`` section (``../shared/MODEL.md`` section 9)."""
     where = 'noise'
@@ -578,10 +585,7 @@ def _noise(data: dict) -> Noise:
                               f'with 0 < f_low < f_high, got {[low, high]!r}')
         values['bias_instability_band'] = (low, high)
     if 'seed' in section:
-        seed = section['seed']
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-            raise ConfigError(f'{where}.seed: expected an integer in [0, 2^63), got {seed!r}')
-        values['seed'] = seed
+        values['seed'] = check_seed(section['seed'], f'{where}.seed')
     return Noise(**values)
 
 
@@ -774,10 +778,7 @@ def _vibration(data: dict, drive_hz: float) -> Vibration:
                               frequency_hz=frequency, phase_rad=phase))
         values['tones'] = tuple(tones)
     if 'seed' in section:
-        seed = section['seed']
-        if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**63:
-            raise ConfigError(f'{where}.seed: expected an integer in [0, 2^63), got {seed!r}')
-        values['seed'] = seed
+        values['seed'] = check_seed(section['seed'], f'{where}.seed')
     return Vibration(**values)
 
 

@@ -83,4 +83,6 @@ temperature:
 electronics:
   drive_loop: {enabled: true, amplitude_bandwidth_hz: 20.0, phase_bandwidth_hz: 100.0}
   quadrature_nulling: {enabled: false}      # refused together with force rebalance
-  sense: {mode: force_rebalance, bandwidth_hz: 100.0}
+  # feedback_tc (1/K): the electrodes' own drift of torque per command (0: the scale factor
+  # moves only with the drive frequency, docs/loops.md)
+  sense: {mode: force_rebalance, bandwidth_hz: 100.0, feedback_tc: 0.0}

@@ -14,7 +14,6 @@ from scipy.optimize import curve_fit
 import yaml
 
 from gyro_sim import resources
-from gyro_sim.errors import ConfigError
 from gyro_sim.model import loops, params
 from gyro_sim.model.emulator import Emulator
 from gyro_sim.resources import load_config
@@ -141,18 +140,88 @@ def test_rebalanced_preset():
     assert config.imperfections == fabricated.imperfections
 
 
-def test_open_loop_procedures_refuse_it():
-    """The tumble, the nonlinearity table, the lab's steady sweeps and simulate.run: refused."""
+@pytest.mark.parametrize('rate, force', [((0.3, -0.2, 0.0), (0.0, 0.0, G)),
+                                         ((0.0, 0.0, 0.0), (0.0, G, 0.0))])
+def test_steady_readings_are_what_the_running_part_reads(rate, force):
+    """The lab's steady procedures (loops.steady_reading) read what the emulator settles to."""
+    config = rebalanced_config()
+    t = np.arange(0.0, 0.3, 1 / 5000.0)
+    w, f = np.tile(rate, (t.size, 1)), np.tile(force, (t.size, 1))
+    read = Emulator(config, 'full').run(t, w, f).rate[t > 0.25].mean(axis=0)  # settled
+    steady = loops.steady_reading(config, loops.electronics.calibrate(config), rate, force)
+    np.testing.assert_allclose(read, steady.rates, atol=2e-11 + 1e-7 * np.abs(rate).max())
+    np.testing.assert_allclose(steady.quadrature, 0.0, atol=1e-12)  # the command nulls it
+
+
+def test_the_steady_procedures_read_the_command():
+    """Tumble, nonlinearity table, temperature sweep on the rebalanced part: the loop's figures."""
     from gyro_sim.lab.options import QUICK
     from gyro_sim.lab.temperature_sweep import temperature_sweep
-    from gyro_sim.lab.tumble import g2_sensitivity
-    from gyro_sim.model import electronics, simulate
+    from gyro_sim.model import electronics
 
     config = rebalanced_config()
-    for procedure in (electronics.tumble, electronics.nonlinearity_table, g2_sensitivity,
-                      lambda c: temperature_sweep(c, QUICK)):
-        with pytest.raises(ConfigError, match=r"^electronics\.sense\.mode: .* not built for "
-                                              r"'force_rebalance'"):
-            procedure(config)
+    open_loop = params.config_from_dict(fabricated_mapping())
+    tumbled, opened = electronics.tumble(config), electronics.tumble(open_loop)
+    np.testing.assert_allclose(tumbled.bias[2, 0], 0.0, atol=1e-9)  # the factory's trim
+    np.testing.assert_allclose(tumbled.quadrature, 0.0, atol=1e-12)
+    assert np.abs(tumbled.bias_per_g).max() > 0  # the mass offset's torque, read by the loop
+    assert not np.allclose(tumbled.bias_per_g, opened.bias_per_g, rtol=0.01)
+    for _, one, two, tilt in electronics.nonlinearity_table(config, rates=(1.0, 100.0)):
+        assert one == pytest.approx(1.0, abs=1e-3) and two == pytest.approx(1.0, abs=1e-3)
+        assert tilt < 1e-3  # the loop holds the rotor level
+    sweep = temperature_sweep(config, QUICK)
+    np.testing.assert_allclose(sweep.scale_factor[sweep.temperature == sweep.reference],
+                               1.0, atol=1e-6)
+    assert np.all(np.isfinite(sweep.bias_tc))
+
+
+def test_model_only_run_refuses_it():
+    from gyro_sim.model import simulate
+
     with pytest.raises(ValueError, match='carries no electronics loop'):
-        simulate.run(config, None, 0.01, 1000.0)
+        simulate.run(rebalanced_config(), None, 0.01, 1000.0)
+
+
+def test_temperature_coefficients_are_the_electrodes_and_the_damping_couplings():
+    """
+    Scale factor ``w_d(T) / e(T)``, raw bias ``h w_t w_d / (Q e)``: their sweep's slopes.
+
+    The lab's sweep (steady procedures) against the closed forms' curves fitted alike, and
+    the emulator's full model at 70 C against the sweep's procedure there.
+    """
+    from gyro_sim.lab.options import QUICK
+    from gyro_sim.lab.temperature_sweep import temperature_sweep
+    from gyro_sim.model import electronics, imperfections
+
+    tc = 1e-4
+    config = rebalanced_config(feedback_tc=tc)
+    sweep = temperature_sweep(config, QUICK)
+    t = config.temperature
+    dt = sweep.temperature - t.reference_c
+    w_t = np.sqrt(1 + t.stiffness_tc * dt)  # relative; the drive tracks it
+    scale = w_t / (1 + tc * dt)
+    raw = np.array(imperfections.closed_forms(config)['zero-rate bias, raw (rad/s)'])
+    bias = raw * (w_t * w_t / (1 + t.q_tc * dt) / (1 + tc * dt) - 1)[:, None]
+    np.testing.assert_allclose(sweep.scale_factor_tc, np.polyfit(sweep.temperature, scale, 1)[0],
+                               rtol=1e-3)
+    np.testing.assert_allclose(sweep.bias_tc, np.polyfit(sweep.temperature, bias, 1)[0],
+                               rtol=5e-3)
+    # and at T0, the closed forms the datasheet prints beside them
+    np.testing.assert_allclose(sweep.closed_form.scale_factor, t.stiffness_tc / 2 - tc)
+    np.testing.assert_allclose(sweep.closed_form.bias, raw * (t.stiffness_tc - t.q_tc - tc))
+
+    hot = config.at_temperature(70.0)
+    rate = (0.3, -0.2, 0.0)
+    times = np.arange(0.0, 0.3, 1 / 5000.0)
+    w, f = np.tile(rate, (times.size, 1)), np.tile((0.0, 0.0, G), (times.size, 1))
+    read = Emulator(hot, 'full').run(times, w, f).rate[times > 0.25].mean(axis=0)
+    steady = loops.steady_reading(hot, electronics.calibrate(config), rate)
+    np.testing.assert_allclose(read, steady.rates, rtol=1e-7)
+
+
+@pytest.mark.parametrize('value, message', [
+    ('hot', r'electronics\.sense\.feedback_tc: expected a number'),
+    (0.01, r'electronics\.sense\.feedback_tc: 0\.01 1/K would scale the feedback torque by')])
+def test_feedback_tc_validated(value, message):
+    with pytest.raises(params.ConfigError, match=message):
+        rebalanced_config(feedback_tc=value)

@@ -14,7 +14,7 @@ import pytest
 from gyro_sim.errors import ConfigError
 from gyro_sim.lab import rate_table, temperature_sweep, tumble
 from gyro_sim.lab.options import QUICK
-from gyro_sim.model import electronics
+from gyro_sim.model import electronics, loops
 from gyro_sim.model.params import Config, config_from_dict
 from gyro_sim.resources import load_config
 
@@ -61,7 +61,8 @@ def test_the_range_ends_where_the_scale_factor_has_fallen_by_the_range_falloff()
     for axis in (0, 1):
         om = np.zeros(3)
         om[axis] = table.mechanical_range
-        falloff.append(1 - rate_table.reading(BASE, part, om)[axis] / table.mechanical_range)
+        falloff.append(1 - loops.steady_reading(BASE, part, om).rates[axis]
+                       / table.mechanical_range)
     # the first axis to fall so far ends it, within the bisection's precision (~ rate^2)
     limit = rate_table.RANGE_FALLOFF
     assert limit / (1 + rate_table.RANGE_PRECISION) ** 2 < max(falloff) <= limit

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from gyro_sim.cli.options import add_config_argument
-from gyro_sim.model import electronics, imperfections, slow
+from gyro_sim.model import electronics, imperfections, loops, slow
 from gyro_sim.model.params import Config
 from gyro_sim.resources import load_config
 
@@ -64,6 +64,16 @@ def gain_lines(config: Config) -> list[str]:
         g = (full.g1, full.g2)[k]
         lines.append(f'{axis:<16}{_gain_cells(g, None)}{_gain_cells(first[k], g)}'
                      f'{_gain_cells(floquet[k], g)}')
+    if loops.rebalance_enabled(config):
+        cal = loops.rebalance_calibration(config.reference())
+        closed_forms = loops.command_rate(config.reference())
+        lines += ['', 'force rebalance (the rate read from the in-phase command; these gains are',
+                  'the open-loop part at the settled command v0): rate per unit command',
+                  f'{"axis":<16}{"full model":>14}{"closed form":>14}{"rel. diff":>11}']
+        for k, axis in enumerate(AXES):
+            closed = closed_forms[k]
+            lines.append(f'{axis:<16}{cal.scale[k]:>14.6g}{closed:>14.6g}'
+                         f'{abs(cal.scale[k] - closed) / abs(cal.scale[k]):>11.2e}')
     return lines
 
 
@@ -83,9 +93,10 @@ def error_lines(config: Config) -> list[str]:
     :returns: the lines: a title, a header and one row per figure
     """
     readout = electronics.calibrate(config)
-    sens = readout.sensitivity()
-    trimmed, _, quadrature = readout.read_measured(*readout.zero_rate)
-    raw = trimmed[0] + np.array(readout.trim)
+    sens = loops.sensitivity(config, readout)
+    rest = loops.steady_reading(config, readout)
+    trimmed, quadrature = rest.rates, rest.quadrature
+    raw = trimmed + loops.trim(config, readout)
     gain = np.abs([readout.g1, readout.g2])
     tumble = electronics.tumble(config)
     closed = imperfections.closed_forms(config)
@@ -100,9 +111,9 @@ def error_lines(config: Config) -> list[str]:
         ('  (deg/s)', raw * DEG, np.array(closed['zero-rate bias, raw (rad/s)']) * DEG,
          '{:.4f}'),
         ('zero-rate bias, trimmed (rad/s)' if cal.trim_bias else
-         'zero-rate bias, not trimmed (rad/s)', trimmed[0], none, '{:.4e}'),
-        ('quadrature at rest (rad)', quadrature[0], closed['quadrature (rad)'], '{:.4e}'),
-        ('  rate-equivalent (rad/s)', quadrature[0] / gain,
+         'zero-rate bias, not trimmed (rad/s)', trimmed, none, '{:.4e}'),
+        ('quadrature at rest (rad)', quadrature, closed['quadrature (rad)'], '{:.4e}'),
+        ('  rate-equivalent (rad/s)', quadrature / gain,
          closed['quadrature, rate-equivalent (rad/s)'], '{:.4f}'),
     ]
     bias_per_g = np.array(closed['bias g-sensitivity (rad/s per m/s^2)'])

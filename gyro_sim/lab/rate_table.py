@@ -16,10 +16,11 @@ the angle of its measured direction (the three slopes) from its package axis.
 
 The measurement range is the largest rate the rotor reads within ``RANGE_FALLOFF`` of its
 small-rate scale factor with the rim clear of the gap (the paper's large-rate falloff, the
-full model's steady periodic response, :func:`electronics.periodic_orbit`), capped by the
-16-bit output code when the output is quantized; the small-rate scale factor is the
-calibrated gain matrix's (:meth:`electronics.Readout.sensitivity`), and the falloff table at
-the paper's rates is the full model's too.
+full model's steady periodic response with the part's loops settled,
+:func:`loops.steady_reading`), at most the rate the models carry and capped by the 16-bit
+output code when the output is quantized; the small-rate scale factor is the steady
+readings' over +-the calibration's rate, and the falloff table at the paper's rates is the
+full model's too.
 """
 
 import math
@@ -29,8 +30,8 @@ import numpy as np
 
 from gyro_sim.lab.bench import noiseless, rest_inputs, settle_time
 from gyro_sim.lab.options import Options
-from gyro_sim.model import electronics
-from gyro_sim.model.emulator import Emulator
+from gyro_sim.model import electronics, loops
+from gyro_sim.model.emulator import carried_rate, Emulator
 from gyro_sim.model.params import Config
 
 #: Scale-factor falloff (reading / rate below the small-rate value) that ends the range:
@@ -66,12 +67,6 @@ class RateTable(NamedTuple):
     falloff: list[tuple[float, float, float, float]]  # electronics.nonlinearity_table rows
 
 
-def reading(config: Config, part: electronics.Readout, rate_si) -> np.ndarray:
-    """Both axes' steady rate readings (rad/s) of the full model at a constant rate."""
-    rates, _, _ = part.read(*electronics.steady_response(config, rate_si))
-    return rates[0]
-
-
 def _axis_rate(axis: int, rate: float) -> np.ndarray:
     om = np.zeros(3)
     om[axis] = rate
@@ -81,25 +76,27 @@ def _axis_rate(axis: int, rate: float) -> np.ndarray:
 def _within_range(config: Config, part: electronics.Readout, rate: float, sf0) -> bool:
     contact = config.device.gap / config.device.radius
     for axis in (0, 1):
-        om = _axis_rate(axis, rate)
-        path = electronics.periodic_orbit('full', config.coeffs,
-                                          electronics.rest_segment(config, om))
-        if np.hypot(path[:, 0], path[:, 2]).max() >= contact:
+        steady = loops.steady_reading(config, part, _axis_rate(axis, rate))
+        if steady.tilt >= contact:
             return False
-        rates, _, _ = part.read(*electronics.orbit_amplitudes(config.coeffs, path))
-        if abs(rates[0, axis] / rate / sf0[axis] - 1) > RANGE_FALLOFF:
+        if abs(steady.rates[axis] / rate / sf0[axis] - 1) > RANGE_FALLOFF:
             return False
     return True
 
 
-def mechanical_range(config: Config, part: electronics.Readout) -> float:
-    """Largest rate (rad/s) read within RANGE_FALLOFF of the small-rate scale factor."""
-    sf0 = np.diag(part.sensitivity())
+def mechanical_range(config: Config, part: electronics.Readout, sf0: np.ndarray) -> float:
+    """
+    Largest rate (rad/s) read within RANGE_FALLOFF of the small-rate scale factor ``sf0``.
+
+    At most the rate the models carry (:func:`emulator.carried_rate`): a part read by force
+    rebalance holds its tilts far from the gap.
+    """
+    ceiling = min(RANGE_CEILING, carried_rate(config, part))
     low, high = 0.1, 0.2
-    while _within_range(config, part, high, sf0):
-        low, high = high, 2 * high
-        if high > RANGE_CEILING:
-            return RANGE_CEILING
+    while high < ceiling and _within_range(config, part, high, sf0):
+        low, high = high, min(2 * high, ceiling)
+    if high == ceiling and _within_range(config, part, ceiling, sf0):
+        return ceiling
     while high / low - 1 > RANGE_PRECISION:
         mid = math.sqrt(low * high)
         low, high = (mid, high) if _within_range(config, part, mid, sf0) else (low, mid)
@@ -120,7 +117,8 @@ def chain_reading(config: Config, rate_si: np.ndarray, rate_range: float) -> np.
 def rate_table(config: Config, options: Options) -> RateTable:
     """Run the rate table on ``config`` (at its temperature) as the module docstring says."""
     part = electronics.calibrate(config)
-    mech = mechanical_range(config, part)
+    sf0 = np.diag(loops.sensitivity(config, part)).copy()
+    mech = mechanical_range(config, part, sf0)
     full_scale = mech
     if config.readout.resolution > 0:
         full_scale = min(full_scale, CODE_MAX * config.readout.resolution)
@@ -148,6 +146,6 @@ def rate_table(config: Config, options: Options) -> RateTable:
                          np.hypot(sensitivity[1, 0], sensitivity[1, 2])])
     misalignment = np.arctan2(off_axis, np.abs(scale))
     falloff = [tuple(float(v) for v in row) for row in electronics.nonlinearity_table(config)]
-    return RateTable(rates, readings, scale, sensitivity, np.diag(part.sensitivity()).copy(),
+    return RateTable(rates, readings, scale, sensitivity, sf0,
                      nonlinearity, asymmetry, cross, normal, misalignment, float(rated),
                      float(full_scale), float(mech), falloff)

@@ -1,13 +1,14 @@
 """
 Temperature sweep: bias and scale factor from -40 to 85 deg C, and their coefficients.
 
-The part is calibrated once, at its reference temperature (:meth:`Config.reference`), as at
-the factory; at each temperature of the sweep (:meth:`Config.at_temperature`: stiffnesses,
-Q factors and, with ``drive.tracking: resonance``, the drive move) it lies still, flat, and
-turns at +-``SWEEP_RATE`` about each axis. The readings are the full model's steady
-responses through the factory's readout: bias = the zero-rate reading, scale factor = the
-central difference of the readings per rate. The coefficients are the slopes of
-least-squares lines over the sweep (rad/s per K and 1/K), beside the closed forms at T0
+The part is calibrated once, at its reference temperature (:meth:`Config.reference`), as at the
+factory; at each temperature of the sweep (:meth:`Config.at_temperature`: stiffnesses, Q
+factors and, with ``drive.tracking: resonance``, the drive move) it lies still, flat, and turns
+at +-``SWEEP_RATE`` about each axis. The readings are the full model's steady responses through
+the factory's readout, the part's loops settled there (:func:`loops.steady_reading`; by force
+rebalance, the command's): bias = the zero-rate reading, scale factor = the central difference
+of the readings per rate. The coefficients are the slopes of least-squares lines over the sweep
+(rad/s per K and 1/K), beside the closed forms at T0
 (:func:`gyro_sim.model.temperature.coefficients`); the largest excursion from the reference
 value is reported too, since the curves need not be straight (with a fixed drive they bend).
 """
@@ -17,7 +18,6 @@ from typing import NamedTuple
 import numpy as np
 
 from gyro_sim.lab.options import Options
-from gyro_sim.lab.rate_table import reading
 from gyro_sim.model import electronics, loops, temperature
 from gyro_sim.model.params import Config
 
@@ -41,20 +41,18 @@ class TemperatureSweep(NamedTuple):
 
 def temperature_sweep(config: Config, options: Options) -> TemperatureSweep:
     """Sweep the temperatures of ``options`` as the module docstring says."""
-    electronics.require_open_sense(config, 'the temperature sweep')
     reference = config.reference()
     part = electronics.calibrate(reference)
     temps = np.array(sorted(set(options.temperatures) | {reference.temperature.initial_c}))
     bias = np.empty((len(temps), 2))
     scale = np.empty((len(temps), 2))
     for i, temp in enumerate(temps):
-        hot = loops.settled_part(config.at_temperature(float(temp)))  # a loop settles there
-        z_beta, z_alpha, _ = electronics.zero_rate_response(hot)
-        bias[i] = part.read(z_beta, z_alpha)[0][0]
+        hot = config.at_temperature(float(temp))
+        bias[i] = loops.steady_reading(hot, part).rates  # its loops settle there
         for axis in (0, 1):
             om = np.zeros(3)
             om[axis] = SWEEP_RATE
-            up, down = reading(hot, part, om), reading(hot, part, -om)
+            up, down = (loops.steady_reading(hot, part, sign * om).rates for sign in (1, -1))
             scale[i, axis] = (up[axis] - down[axis]) / (2 * SWEEP_RATE)
     at_ref = int(np.flatnonzero(temps == reference.temperature.initial_c)[0])
     bias_tc = np.polyfit(temps, bias, 1)[0]

@@ -5,12 +5,12 @@ Tumble test: the trimmed zero-rate output with 1 g along +-E1, +-E2, +-E3, and i
 steady response, trimmed as calibrated at 1 g on E3); the g-sensitivity is the slope
 ``(bias(+g) - bias(-g)) / 2g`` per sensed axis and direction of g, here also in the units
 datasheets use (deg/s per g), beside the leading-order closed forms of
-:func:`gyro_sim.model.imperfections.closed_forms`. The g^2 sensitivity is the curvature of
-the bias in the specific force, as a centrifuge measures it: the zero-rate output at
-``+-1``, ``+-2`` and ``+-3 g`` along each axis (:func:`electronics.zero_rate_response`)
-fitted by ``b0 + b1 a + b2 a^2`` (least squares); ``b2`` per sensed axis and direction, with
-the fit's one-sigma interval (its residual: the higher orders, and the steady responses'
-round-off where the curvature is nil).
+:func:`gyro_sim.model.imperfections.closed_forms`. The g^2 sensitivity is the curvature of the
+bias in the specific force, as a centrifuge measures it: the zero-rate output at ``+-1``,
+``+-2`` and ``+-3 g`` along each axis (:func:`loops.steady_reading`, the part's loops settled
+under each) fitted by ``b0 + b1 a + b2 a^2`` (least squares); ``b2`` per sensed axis and
+direction, with the fit's one-sigma interval (its residual: the higher orders, and the steady
+responses' round-off where the curvature is nil).
 """
 
 import math
@@ -41,7 +41,6 @@ class TumbleResult(NamedTuple):
 
 def g2_sensitivity(config: Config) -> tuple[np.ndarray, np.ndarray]:
     """Return the bias curvature in the specific force and its error: axis x g, SI."""
-    electronics.require_open_sense(config, 'the g^2 sensitivity')
     part = electronics.calibrate(config)
     accelerations = np.array(G_LEVELS) * STANDARD_GRAVITY
     curvature, error = np.empty((2, 3)), np.empty((2, 3))
@@ -50,9 +49,7 @@ def g2_sensitivity(config: Config) -> tuple[np.ndarray, np.ndarray]:
         for a in accelerations:
             force = [0.0, 0.0, 0.0]
             force[axis] = float(a)
-            z_beta, z_alpha, _ = electronics.zero_rate_response(
-                loops.settled_part(config, tuple(force)), tuple(force))  # a loop settles there
-            biases.append(part.read(z_beta, z_alpha)[0][0])
+            biases.append(loops.steady_reading(config, part, force_si=tuple(force)).rates)
         for k in (0, 1):
             coeffs, cov = np.polyfit(accelerations, np.array(biases)[:, k], 2, cov=True)
             curvature[k, axis], error[k, axis] = coeffs[0], math.sqrt(max(cov[0, 0], 0.0))

@@ -400,23 +400,22 @@ class Tumble(NamedTuple):
 
 
 def tumble(config: Config, model: str = 'full') -> Tumble:
-    """Measure the trimmed zero-rate output in six orientations; slopes ``(+g - (-g)) / 2g``."""
-    require_open_sense(config, 'the tumble')
-    part = calibrate(config, model)
-    response = zero_rate_response
-    if config.electronics.quadrature_nulling.enabled:  # the loop settles in each orientation
-        from gyro_sim.model import loops
+    """
+    Measure the trimmed zero-rate output in six orientations; slopes ``(+g - (-g)) / 2g``.
 
-        response = loops.zero_rate_response
+    The part as it runs in each (:func:`loops.steady_reading`: its loops settle there).
+    """
+    from gyro_sim.model import loops  # loops builds on this module
+
+    part = calibrate(config, model)
     bias = np.empty((3, 2, 2))
     quadrature = np.empty((3, 2, 2))
     for axis in range(3):
         for k, sign in enumerate((1.0, -1.0)):
             force = [0.0, 0.0, 0.0]
             force[axis] = sign * STANDARD_GRAVITY
-            z_beta, z_alpha, _ = response(config, tuple(force), model)
-            rates, _, quad = part.read(z_beta, z_alpha)
-            bias[axis, k], quadrature[axis, k] = rates[0], quad[0]
+            steady = loops.steady_reading(config, part, force_si=tuple(force), model=model)
+            bias[axis, k], quadrature[axis, k] = steady.rates, steady.quadrature
     return Tumble(bias, quadrature, _per_g(bias), _per_g(quadrature))
 
 
@@ -428,15 +427,12 @@ def nonlinearity_table(config: Config, rates=NONLINEARITY_RATES, model: str = 'f
     """
     Rows ``(rate, reading_1 / rate, reading_2 / rate, max tilt / contact tilt)``.
 
-    With quadrature nulling on, the part nulled at the loop's ``u`` settled at rest (the loop
-    holds it; a constant rate moves it only by the quadrature the rate itself brings).
+    The steady readings of the part as it runs (:func:`loops.steady_reading`: its loops
+    settled) through the factory's calibration.
     """
     from gyro_sim.model import loops  # loops imports this module
 
-    require_open_sense(config, 'the nonlinearity table')
     gains = calibrate(config, model)
-    config = loops.settled_part(config, model=model)
-    c = config.coeffs
     contact = config.device.gap / config.device.radius
     rows = []
     for rate in rates:
@@ -445,10 +441,8 @@ def nonlinearity_table(config: Config, rates=NONLINEARITY_RATES, model: str = 'f
         for axis, k in ((0, 0), (1, 1)):
             om = np.zeros(3)
             om[axis] = rate
-            path = periodic_orbit(model, c, rest_segment(config, om))
-            z = orbit_amplitudes(c, path)
-            rates, _, _ = gains.read(z[0], z[1])
-            readings.append(rates[0, k] / rate)
-            tilt = max(tilt, np.hypot(path[:, 0], path[:, 2]).max())  # rim excursion / R
+            steady = loops.steady_reading(config, gains, om, model=model)
+            readings.append(steady.rates[k] / rate)
+            tilt = max(tilt, steady.tilt)
         rows.append((rate, readings[0], readings[1], tilt / contact))
     return rows

@@ -103,6 +103,7 @@ PART = layout(
     ('rebalance', ()),      # 1: the sense by force rebalance (loops.Rebalance)
     ('fr_kp', (4, 4)), ('fr_ki', (4, 4)),  # its PI's gains (per unit s; and per tau)
     ('fr_g', (4, 4)),       # the slow flow's forcing per unit command
+    ('fr_unit', (4,)),      # the groups per unit command (loops.command_unit)
     ('fr_period', ()),      # the loop's step, the drive period (tau)
     ('fr_v0', (4,)),        # the calibration's settled command at rest
     ('fr_scale', (2,)),     # rad/s per unit command: Om1 per v_c2, Om2 per v_c1
@@ -659,7 +660,7 @@ def _looped(part, state, c):
     if nulling:
         loops.null_groups(buf, vector(state, STATE.null_u))
     if rebalance:
-        loops.rebalance_groups(buf, vector(state, STATE.fr_v))
+        loops.rebalance_groups(buf, vector(state, STATE.fr_v), vector(part, PART.fr_unit))
     if driven:
         loops.drive_groups(buf, vector(state, STATE.drive_ap))
     return coeffs.unpack(buf)
@@ -911,9 +912,7 @@ class Emulator:
         self._nulling = loops.nulling(config.mechanics(), self.gains, self._slow.flow.l0
                                       if model == 'slow' else None) \
             if loops.enabled(config) else None
-        self._rebalance = loops.rebalance(config.mechanics(), self._slow.flow.l0 if model ==
-                                          'slow' else slow.slow_flow(config.mechanics()).l0) \
-            if loops.rebalance_enabled(config) else None
+        self._rebalance = loops.rebalance(config) if loops.rebalance_enabled(config) else None
         # locked and noiseless the drive is the prescribed one: the slow model keeps its step
         self._drive = loops.drive(config, self._slow.flow.l0 if model == 'slow' else None) \
             if loops.drive_enabled(config) and (
@@ -1017,8 +1016,11 @@ class Emulator:
         r = self._rebalance
         if r is None:
             return {}
-        fields = {'rebalance': 1.0, 'fr_kp': r.kp, 'fr_ki': r.ki, 'fr_g': r.g,
-                  'fr_period': r.period, 'fr_v0': r.v0, 'fr_scale': r.scale}
+        part = self._part
+        fields = {'rebalance': 1.0, 'fr_kp': r.kp, 'fr_ki': r.ki,
+                  'fr_g': loops.forcing_per_command(r, part), 'fr_unit': loops.command_unit(part),
+                  'fr_period': coeffs.drive_period(part.coeffs), 'fr_v0': r.v0,
+                  'fr_scale': r.scale}
         if self.model == 'slow':  # the flow takes its zero-rate forcing, G v, whatever b is
             nl = self._slow.flow.nl.copy()
             nl[slow.NL_FORCED] = 1.0

@@ -319,12 +319,17 @@ def closed_forms(config: Config) -> dict[str, Any]:
     relative to the perfect device's (what calibration absorbs, but for ``cos e``, the
     calibrated reading per unit rate); cross-axis sensitivity the reading per unit rate about
     the other axis (%); bias and quadrature untrimmed at zero rate, 1 g on E3. With
-    quadrature nulling on, the closed-loop part's (:func:`loops.closed_forms`).
+    quadrature nulling on, the closed-loop part's (:func:`loops.closed_forms`); by force
+    rebalance, :func:`loops.rebalance_closed_forms` (a table without the relative change).
     """
     if config.electronics.quadrature_nulling.enabled:
         from gyro_sim.model import loops  # loops builds on electronics, as this module
 
         return loops.closed_forms(config)
+    if config.electronics.sense.mode == 'force_rebalance':
+        from gyro_sim.model import loops
+
+        return loops.rebalance_closed_forms(config)
     g0 = perfect_gains(config)
     gains = pickoff_mixing(config, mechanical_gain_matrix(config))
     e = config.imperfections.demodulation_phase_error

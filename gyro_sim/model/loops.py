@@ -274,12 +274,12 @@ def slow_forcing(b, b_u, u, out):
 
 
 # Force rebalance (docs/loops.md, "Force rebalance"): the command v = (v_c1, v_c2, v_s1, v_s2)
-# acts as h -> h - v_c, k -> k - v_s; the PI v = -Kp s - Ki int s on the window's amplitudes.
+# acts as h -> h - v_c, k -> k - v_s at the reference temperature (electrodes' torques,
+# :func:`command_unit`); the PI v = -Kp s - Ki int s on the window's amplitudes.
 
-#: Where ``mu_ds1``, ``mu_ds2``, ``mu_t`` are in a packed ``Coeffs``.
+#: Where ``mu_ds1``, ``mu_ds2`` are in a packed ``Coeffs``.
 MU_DS1 = coeffs.Coeffs._fields.index('mu_ds1')
 MU_DS2 = coeffs.Coeffs._fields.index('mu_ds2')
-MU_T = coeffs.Coeffs._fields.index('mu_t')
 
 
 def rebalance_enabled(config: Config) -> bool:
@@ -287,20 +287,50 @@ def rebalance_enabled(config: Config) -> bool:
     return config.electronics.sense.mode == 'force_rebalance'
 
 
+def command_unit(config: Config) -> np.ndarray:
+    """
+    Return the groups (4,) one unit of each command adds to ``mu_ds1, mu_ds2, k_ds1, k_ds2``.
+
+    The electrodes' torque per unit command is fixed (SI), but for ``1 + feedback_tc (T -
+    T0)``: at the reference ``mu_t`` and ``kt``, whose torques per ``I w_t^2`` the command
+    at the drive's velocity (per ``I w_t w_d``) and position (per ``I w_t^2``) gives at
+    ``T`` (docs/loops.md).
+    """
+    ref = config.reference()
+    c0 = ref.coeffs
+    t = config.temperature
+    feedback = 1.0 + config.electronics.sense.feedback_tc * (t.initial_c - t.reference_c)
+    mu = c0.mu_t * ((ref.w_t * ref.w_d) / (config.w_t * config.w_d)) * feedback
+    k = c0.kt * (ref.w_t / config.w_t) ** 2 * feedback
+    return np.array([mu, mu, k, k])
+
+
 def rebalanced(config: Config, v) -> Config:
-    """Return the open-loop part under the command ``v`` (4,): ``h -> h - v_c, k -> k - v_s``."""
-    im = config.imperfections
+    """Return the open-loop part under the command ``v`` (4,): its groups less ``v`` units."""
+    im, c = config.imperfections, config.coeffs
     h, k = im.drive_sense_damping, im.drive_sense_stiffness
+    unit = command_unit(config)
+    dh = (float(v[0]) * (unit[0] / c.mu_t), float(v[1]) * (unit[1] / c.mu_t))
+    dk = (float(v[2]) * (unit[2] / c.kt), float(v[3]) * (unit[3] / c.kt))
     return replace(config, electronics=Electronics(), imperfections=replace(
-        im, drive_sense_damping=(h[0] - float(v[0]), h[1] - float(v[1])),
-        drive_sense_stiffness=(k[0] - float(v[2]), k[1] - float(v[3]))))
+        im, drive_sense_damping=(h[0] - dh[0], h[1] - dh[1]),
+        drive_sense_stiffness=(k[0] - dk[0], k[1] - dk[1])))
 
 
-def window_state(config: Config, v, rate_si=(0.0, 0.0, 0.0), model: str = 'full') -> np.ndarray:
+def window_state(config: Config, v, rate_si=(0.0, 0.0, 0.0), model: str = 'full',
+                 force_si: tuple[float, float, float] = electronics.FLAT) -> np.ndarray:
     """Return ``s`` (Re, Im of ``Z_alpha``, ``Z_beta``), steady at ``rate_si``, under ``v``."""
-    rate = np.asarray(rate_si, float)
-    z_beta, z_alpha = electronics.steady_response(rebalanced(config, v), rate, model)
+    z_beta, z_alpha = _steady(rebalanced(config, v), rate_si, force_si, model)[:2]
     return np.array([z_alpha.real, z_alpha.imag, z_beta.real, z_beta.imag])
+
+
+def _steady(config: Config, rate_si, force_si, model: str) -> tuple[complex, complex, float]:
+    """``(Z_beta, Z_alpha, largest tilt / R)`` of ``config``'s steady orbit at rest, turning."""
+    c = config.coeffs
+    path = electronics.periodic_orbit(model, c, electronics.rest_segment(
+        config, np.asarray(rate_si, dtype=float), tuple(force_si)))
+    z_beta, z_alpha = electronics.orbit_amplitudes(c, path)
+    return z_beta, z_alpha, float(np.hypot(path[:, 0], path[:, 2]).max())
 
 
 def v_step(config: Config) -> float:
@@ -317,16 +347,33 @@ def state_per_v(config: Config, model: str = 'full') -> np.ndarray:
                                v_step(config))
 
 
-def settled_v(config: Config, rate_si=(0.0, 0.0, 0.0), model: str = 'full') -> np.ndarray:
-    """Return the settled command (4,) at a constant rate: ``s = 0`` (Newton ``v -= M^-1 s``)."""
+def settled_v(config: Config, rate_si=(0.0, 0.0, 0.0), model: str = 'full',
+              force_si: tuple[float, float, float] = electronics.FLAT,
+              guess: np.ndarray | None = None) -> np.ndarray:
+    """
+    Return the settled command (4,) at a constant rate under ``force_si``: ``s = 0``.
+
+    Newton steps ``v -= M^-1 s(v)`` with the reference part's ``M`` from ``guess`` (0 when
+    None), while the residual ``|s|`` at least halves (then it is the shooting's round-off);
+    the loop's integral holds all four amplitudes at zero wherever it settles.
+    """
     m = state_per_v(config.reference(), model)
-    v = np.zeros(4)
+    v = np.zeros(4) if guess is None else np.array(guess, dtype=float)
+    best, settled = math.inf, v
     for _ in range(SETTLE_ITERATIONS):
-        step = np.linalg.solve(m, window_state(config, v, rate_si, model))
-        v = v - step
-        if np.abs(step).max() <= SETTLE_TOL * max(np.abs(v).max(), U_STEP_FLOOR):
+        s = window_state(config, v, rate_si, model, force_si)
+        residual = np.abs(s).max()
+        if not residual < best / 2:  # no longer converging: the shooting's round-off
+            if residual < best:
+                best, settled = residual, v
             break
-    return v
+        best, settled = residual, v
+        v = v - np.linalg.solve(m, s)
+    if not best <= electronics.SHOOTING_TOL:
+        raise RuntimeError(f'force rebalance did not settle at rate '
+                           f'{np.asarray(rate_si).tolist()} rad/s, specific force '
+                           f'{list(force_si)} m/s^2: the amplitudes stay at {best:.3g}')
+    return settled
 
 
 class Calibration(NamedTuple):
@@ -357,36 +404,139 @@ def calibrate_rebalanced(config: Config, model: str = 'full') -> electronics.Rea
                                  model)
 
 
+class Steady(NamedTuple):
+    """The part's steady reading at rest, turning at a constant rate, its loops settled."""
+
+    rates: np.ndarray       # (2,) rad/s, trimmed as at the factory
+    quadrature: np.ndarray  # (2,) rad
+    tilt: float             # the orbit's largest rim excursion over the radius (rad)
+
+
+def steady_reading(config: Config, readout: electronics.Readout, rate_si=(0.0, 0.0, 0.0),
+                   force_si: tuple[float, float, float] = electronics.FLAT,
+                   model: str = 'full') -> Steady:
+    """
+    Return the steady reading of ``config`` at ``rate_si`` (rad/s) under ``force_si`` (m/s^2).
+
+    The full (or ``model``'s) periodic orbit of the part as it runs there, read through the
+    factory's ``readout``: open loop, the part itself; nulled, at the loop's settled ``u``
+    (:func:`settled_part`, which a rate moves only by the quadrature it brings); by force
+    rebalance, under the command settled at this rate and force (:func:`settled_v`), the
+    rates from its in-phase command through the factory's :func:`rebalance_calibration`
+    and the quadrature the residual amplitudes read. Amplitudes below the shooting's
+    tolerance read 0, as :func:`electronics.zero_rate_response`'s.
+    """
+    rate = np.asarray(rate_si, dtype=float)
+    if rebalance_enabled(config):
+        cal = rebalance_calibration(config.reference(), model)
+        guess = np.array(cal.v0)
+        guess[[1, 0]] += rate[:2] / cal.scale  # the command that rate needs, to first order
+        v = settled_v(config, rate, model, force_si, guess)
+        part = rebalanced(config, v)
+    else:
+        part = settled_part(config, force_si, model)
+    z_beta, z_alpha, tilt = _steady(part, rate, force_si, model)
+    z_beta, z_alpha = (z if abs(z) > electronics.SHOOTING_TOL else 0j for z in (z_beta, z_alpha))
+    rates, _, quad = readout.read(z_beta, z_alpha)
+    rates = rates[0]
+    if rebalance_enabled(config):
+        rates = cal.scale * (v[[1, 0]] - cal.v0[[1, 0]])
+    return Steady(rates, quad[0], tilt)
+
+
+def command_rate(config: Config) -> np.ndarray:
+    """
+    Return the rate (2,) rad/s per unit in-phase command, leading order: ``(-1, 1) w_t / (j Q_t)``.
+
+    Axis 1 reads ``v_c2``, axis 2 ``v_c1``: the command's torque ``v_c mu_t phi'`` balances
+    the Coriolis ``j phi' Om`` (per ``w_t``) with the tilts at zero.
+    """
+    c = config.coeffs
+    per_command = config.w_t * c.mu_t / c.j
+    return np.array([-per_command, per_command])
+
+
+def rebalance_closed_forms(config: Config) -> dict:
+    """
+    Return :func:`imperfections.closed_forms`'s table of a part read by force rebalance.
+
+    Leading order, the tilts held at zero (docs/loops.md): the in-phase command balances the
+    drive-velocity torques, Coriolis ``j phi' Om`` and the damping coupling ``mu_ds phi'``,
+    so the reading is the rate (scale factor 1 after the closed-loop calibration, no
+    cross-axis) and the raw bias ``(-h2, h1) w_t / (j Q_t)``; the position-phase torques
+    (stiffness coupling, the mass offset's under g) go to the quadrature command, which
+    leaves no quadrature and no g-sensitivity.
+    """
+    h1, h2 = config.imperfections.drive_sense_damping
+    per_command = command_rate(config)
+    zeros = np.zeros((2, 3)).tolist()
+    return {
+        'scale factor (reading / rate)': (1.0, 1.0),
+        'cross-axis sensitivity (%)': (0.0, 0.0),
+        'zero-rate bias, raw (rad/s)': (float(per_command[0] * h2),
+                                        float(per_command[1] * h1)),
+        'quadrature (rad)': (0.0, 0.0),
+        'quadrature, rate-equivalent (rad/s)': (0.0, 0.0),
+        'bias g-sensitivity (rad/s per m/s^2)': zeros,
+        'quadrature g-sensitivity (rad per m/s^2)': zeros,
+        'quadrature g-sensitivity, rate-equivalent (rad/s per m/s^2)': zeros,
+    }
+
+
+def sensitivity(config: Config, readout: electronics.Readout, model: str = 'full') -> np.ndarray:
+    """Return ``S[j, k]`` (2, 2): axis ``j``'s steady reading per rate about ``E(k+1)``, small."""
+    rate = electronics.CALIBRATION_RATE
+    columns = []
+    for k in (0, 1):
+        om = np.zeros(3)
+        om[k] = rate
+        columns.append((steady_reading(config, readout, om, model=model).rates
+                        - steady_reading(config, readout, -om, model=model).rates) / (2 * rate))
+    return np.column_stack(columns)
+
+
+def trim(config: Config, readout: electronics.Readout, model: str = 'full') -> np.ndarray:
+    """Return the zero-rate readings (2,) rad/s the factory trims: by force rebalance, ``v0``'s."""
+    if not rebalance_enabled(config):
+        return np.array(readout.trim)
+    cal = rebalance_calibration(config.reference(), model)
+    return cal.scale * cal.v0[[1, 0]]
+
+
 class Rebalance(NamedTuple):
     """The loop's constants as the kernels take them (``PART``'s ``fr_*`` fields)."""
 
-    kp: np.ndarray      # (4, 4) per unit s: w_c G^-1
+    kp: np.ndarray      # (4, 4) per unit s: w_c G^-1, G at the reference
     ki: np.ndarray      # (4, 4) per unit s and tau: w_c M^-1
-    g: np.ndarray       # (4, 4) the slow flow's forcing per unit command, -L0 M
-    period: float       # the drive period (tau): the loop's step
+    g: np.ndarray       # (4, 4) the slow flow's forcing per unit command: -L0 M at T0
     v0: np.ndarray      # (4,) the calibration's settled command
     scale: np.ndarray   # (2,) rad/s per unit command
 
 
-def rebalance(config: Config, l0: np.ndarray) -> Rebalance:
+def rebalance(config: Config) -> Rebalance:
     """Return the loop of ``config``: ``Kp = w_c G^-1``, ``Ki = w_c M^-1`` at the reference."""
-    reference = config.reference()
+    reference = config.mechanics().reference()
     w_c = 2 * math.pi * config.electronics.sense.bandwidth_hz / reference.w_t
     m = state_per_v(reference)
-    g = -l0 @ m
+    g = -slow.slow_flow(reference).l0 @ m
     cal = rebalance_calibration(reference)
-    return Rebalance(w_c * np.linalg.inv(g), w_c * np.linalg.inv(m), g,
-                     coeffs.drive_period(config.coeffs), np.array(cal.v0),
+    return Rebalance(w_c * np.linalg.inv(g), w_c * np.linalg.inv(m), g, np.array(cal.v0),
                      np.array(cal.scale))
 
 
+def forcing_per_command(loop: Rebalance, config: Config) -> np.ndarray:
+    """Return the slow flow's ``G`` (4, 4) at ``config``'s temperature: :func:`command_unit`'s."""
+    unit = command_unit(config)
+    return loop.g * (unit / command_unit(config.reference()))
+
+
 @jit(inline=True)
-def rebalance_groups(buf, v):
-    """Apply the command ``v`` (4,) to the groups: ``mu_ds -= v_c mu_t``, ``k_ds -= v_s kt``."""
-    buf[MU_DS1] -= v[0] * buf[MU_T]
-    buf[MU_DS2] -= v[1] * buf[MU_T]
-    buf[K_DS1] -= v[2] * buf[KT]
-    buf[K_DS2] -= v[3] * buf[KT]
+def rebalance_groups(buf, v, unit):
+    """Apply the command ``v`` (4,) to the groups: ``mu_ds, k_ds -= v unit`` (unit: (4,))."""
+    buf[MU_DS1] -= v[0] * unit[0]
+    buf[MU_DS2] -= v[1] * unit[1]
+    buf[K_DS1] -= v[2] * unit[2]
+    buf[K_DS2] -= v[3] * unit[3]
 
 
 @jit(inline=True)

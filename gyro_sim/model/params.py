@@ -317,10 +317,16 @@ class QuadratureNulling:
 
 @dataclass(frozen=True)
 class Sense:
-    """The sense channel: read open loop, or by force rebalance at ``bandwidth_hz``."""
+    """
+    The sense channel: read open loop, or by force rebalance at ``bandwidth_hz``.
+
+    The feedback electrodes' torque per unit command scales by ``1 + feedback_tc (T - T0)``
+    (1/K): the closed-loop scale factor's own temperature coefficient.
+    """
 
     mode: str = 'open_loop'
     bandwidth_hz: float = 100.0
+    feedback_tc: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -898,18 +904,23 @@ def _temperature(data: dict) -> Temperature:
     section = _optional_section(data, where, tuple(f.name for f in fields(Temperature)))
     values = {key: _check_temperature(section[key], f'{where}.{key}')
               for key in ('reference_c', 'initial_c') if key in section}
-    for key in ('stiffness_tc', 'q_tc'):
-        if key in section:
-            values[key] = _number(section, key, where)
-    temperature = Temperature(**values)
-    low, high = TEMPERATURE_RANGE
     for key, scale in (('stiffness_tc', 'stiffnesses'), ('q_tc', 'Q factors')):
-        tc = getattr(temperature, key)
-        worst = min(1 + tc * (t - temperature.reference_c) for t in (low, high))
-        if not worst > 0.5:
-            raise ConfigError(f'{where}.{key}: {tc!r} 1/K would scale the {scale} by '
-                              f'{worst:.3g} within {low:g}..{high:g} deg C (must stay > 0.5)')
-    return temperature
+        if key in section:
+            reference_c = values.get('reference_c', Temperature.reference_c)
+            values[key] = _temperature_coefficient(section, key, where, scale, reference_c)
+    return Temperature(**values)
+
+
+def _temperature_coefficient(section: dict, key: str, where: str, scaled: str,
+                             reference_c: float) -> float:
+    """Return the coefficient ``tc`` (1/K): ``1 + tc (T - T0)`` > 0.5 over TEMPERATURE_RANGE."""
+    tc = _number(section, key, where)
+    low, high = TEMPERATURE_RANGE
+    worst = min(1 + tc * (t - reference_c) for t in (low, high))
+    if not worst > 0.5:
+        raise ConfigError(f'{where}.{key}: {tc!r} 1/K would scale the {scaled} by '
+                          f'{worst:.3g} within {low:g}..{high:g} deg C (must stay > 0.5)')
+    return tc
 
 
 def _flag(section: dict, key: str, where: str) -> bool:
@@ -933,12 +944,14 @@ def _loop_bandwidth(section: dict, key: str, where: str, drive_hz: float) -> flo
     return value
 
 
-def _electronics(data: dict, drive_hz: float, width_hz: float) -> Electronics:
+def _electronics(data: dict, drive_hz: float, width_hz: float,
+                 reference_c: float) -> Electronics:
     """
     Validate the ``electronics`` section (``../shared/MODEL.md`` section 11) key by key.
 
     ``drive_hz``: the demodulator's rate; ``width_hz``: the tilt resonance's width
-    ``w_t / (2 pi Q_t)``, which bounds the quadrature nulling (``MAX_NULLING_WIDTHS``).
+    ``w_t / (2 pi Q_t)``, which bounds the quadrature nulling (``MAX_NULLING_WIDTHS``);
+    ``reference_c``: the calibration temperature, where the temperature coefficients start.
     """
     section = _optional_section(data, 'electronics',
                                 tuple(f.name for f in fields(Electronics)))
@@ -955,6 +968,9 @@ def _electronics(data: dict, drive_hz: float, width_hz: float) -> Electronics:
                 parsed[key] = _flag(sub, key, where)
             elif key.endswith('bandwidth_hz'):
                 parsed[key] = _loop_bandwidth(sub, key, where, drive_hz)
+            elif key == 'feedback_tc':
+                parsed[key] = _temperature_coefficient(sub, key, where, 'feedback torque',
+                                                       reference_c)
             elif key == 'mode':
                 if sub[key] not in SENSE_MODES:
                     raise ConfigError(f'{where}.mode: {sub[key]!r} is not one of '
@@ -1114,7 +1130,8 @@ def config_from_dict(data: Any, source: str = '<dict>') -> Config:
     config = replace(config, readout=_readout(data, drive_hz), output=_output(data, drive_hz),
                      vibration=_vibration(data, drive_hz), shock=_shock(data, drive_hz),
                      electronics=_electronics(data, drive_hz, config.reference().w_t
-                                              / (2 * math.pi * device.q_tilt)))
+                                              / (2 * math.pi * device.q_tilt),
+                                              config.temperature.reference_c))
     c3 = tilt_cubic_stiffness(config.coeffs)
     contact = device.gap / device.radius
     if 1.0 + 3.0 * c3 * contact**2 < 0.5:

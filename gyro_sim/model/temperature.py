@@ -87,6 +87,28 @@ def _solve(d: complex, p: float, r: complex) -> complex:
     return (np.conj(d) * r - p * np.conj(r)) / (abs(d) ** 2 - p**2)
 
 
+def rebalanced_coefficients(config: Config) -> Coefficients:
+    """
+    Closed-form coefficients of a part read by force rebalance at ``T0`` (docs/loops.md).
+
+    The scale factor is the Coriolis torque's ``Phi w_d`` over the electrodes' torque per
+    command: ``d ln w_d / dT - feedback_tc``. The raw bias (:func:`loops.rebalance_closed_forms`)
+    is the damping coupling's torque ``h Phi w_t w_d / Q_t`` through the same command:
+    ``d ln (w_t w_d / Q_t) / dT - feedback_tc`` of it.
+    """
+    from gyro_sim.model import loops  # loops builds on the modules this one does
+
+    ref = config.reference()
+    t = ref.temperature
+    nu_dot, mu_rel = _rates(ref)
+    w_t_rel = t.stiffness_tc / (2 * t.stiffness_scale)
+    feedback = ref.electronics.sense.feedback_tc
+    scale = w_t_rel + nu_dot / ref.coeffs.nu - feedback
+    raw = np.array(loops.rebalance_closed_forms(ref)['zero-rate bias, raw (rad/s)'])
+    bias = raw * (w_t_rel + scale + mu_rel)
+    return Coefficients((float(scale), float(scale)), tuple(float(v) for v in bias))
+
+
 def coefficients(config: Config) -> Coefficients:
     """
     Closed-form scale-factor and bias temperature coefficients of the calibrated part (T5, T6).
@@ -98,8 +120,11 @@ def coefficients(config: Config) -> Coefficients:
     (so the Floquet-matched detuning, not the first-order one); the Coriolis forcing per
     rad/s moves as ``nu / w_t``, the zero-rate forcing as its first-order form
     (``imperfections.zero_rate_forcing``), ``A`` the full model's zero-rate response at
-    ``T0``. Read through the part's readout (pickoff, phase error, compensation).
+    ``T0``. Read through the part's readout (pickoff, phase error, compensation). By force
+    rebalance, :func:`rebalanced_coefficients`.
     """
+    if config.electronics.sense.mode == 'force_rebalance':
+        return rebalanced_coefficients(config)
     ref = config.reference()
     readout = electronics.calibrate(ref)
     c, t = ref.coeffs, ref.temperature

@@ -147,10 +147,17 @@ def test_steady_readings_are_what_the_running_part_reads(rate, force):
     config = rebalanced_config()
     t = np.arange(0.0, 0.3, 1 / 5000.0)
     w, f = np.tile(rate, (t.size, 1)), np.tile(force, (t.size, 1))
-    read = Emulator(config, 'full').run(t, w, f).rate[t > 0.25].mean(axis=0)  # settled
+    emulator = Emulator(config, 'full')
+    read = emulator.run(t, w, f).rate[t > 0.25].mean(axis=0)  # settled
     steady = loops.steady_reading(config, loops.electronics.calibrate(config), rate, force)
     np.testing.assert_allclose(read, steady.rates, atol=2e-11 + 1e-7 * np.abs(rate).max())
     np.testing.assert_allclose(steady.quadrature, 0.0, atol=1e-12)  # the command nulls it
+    # the diagnostics' command is the one the procedure settles (at zero rate: the trim)
+    states = emulator.loop_states()
+    command = [states[f'rebalance {name}'] for name in ('v_c1', 'v_c2', 'v_s1', 'v_s2')]
+    settled = loops.settled_v(config, rate, force_si=force)
+    np.testing.assert_allclose(command, settled, rtol=1e-6)
+    assert states['rebalance residual (rad)'] < 1e-9
 
 
 def test_the_steady_procedures_read_the_command():

@@ -1038,9 +1038,19 @@ class Emulator:
         return {'nulling u1': float(u[0]), 'nulling u2': float(u[1]),
                 'nulling settled': float(self._started and loops.settled(q, u, m, self.gains))}
 
+    def rebalance(self) -> dict[str, float]:
+        """Return force rebalance's diagnostics: its command and the window it leaves (rad)."""
+        if self._rebalance is None:
+            return {}
+        state = self._state
+        v, s = state[STATE.fr_v.start:STATE.fr_v.stop], state[STATE.fr_s.start:STATE.fr_s.stop]
+        names = ('v_c1', 'v_c2', 'v_s1', 'v_s2')
+        return {**{f'rebalance {name}': float(x) for name, x in zip(names, v)},
+                'rebalance residual (rad)': float(np.abs(s).max())}
+
     def loop_states(self) -> dict[str, float]:
-        """Return the loops' states: :meth:`nulling`'s and :meth:`drive`'s (flags 1 or 0)."""
-        return {**self.nulling(), **self.drive()}
+        """Return the loops' states: :meth:`nulling`'s, :meth:`rebalance`'s, :meth:`drive`'s."""
+        return {**self.nulling(), **self.rebalance(), **self.drive()}
 
     def drive(self) -> dict[str, float]:
         """Return the drive loop's diagnostics: amplitude (of Phi), phase, locked (empty: off)."""

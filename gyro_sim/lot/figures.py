@@ -5,9 +5,10 @@ The tests (``TESTS``), each a set of columns (``FIGURES``, SI, the unit in the m
 
 - ``rate``: the factory calibration of each part (:func:`gyro_sim.model.electronics.calibrate`,
   the full model at 1 g): the raw gains ``|G_k|``, the calibrated scale factors and
-  cross-axis sensitivities (:meth:`Readout.sensitivity`), the untrimmed zero-rate bias (what
-  the trim removes) and the quadrature at rest, rate-equivalent; and the 2 % settling time of
-  a rate step about E1 from the batch record below;
+  cross-axis sensitivities (:func:`gyro_sim.model.loops.sensitivity`), the untrimmed
+  zero-rate bias (what the trim removes) and the quadrature at rest, rate-equivalent (the
+  part's steady readings, its loops settled: :func:`gyro_sim.model.loops.steady_reading`);
+  and the 2 % settling time of a rate step about E1 from the batch record below;
 - ``static``: the zero-rate output of the batch record, after settling (the trimmed bias as
   the slow model reads it), the thermomechanical rate-noise density in closed form
   (:func:`gyro_sim.model.noise.thermomechanical_rate_density`, the part's physical floor)
@@ -16,8 +17,8 @@ The tests (``TESTS``), each a set of columns (``FIGURES``, SI, the unit in the m
   Allan deviation shows at short times, checked against the emulated part in the tests);
 - ``tumble``: the bias g-sensitivity (:func:`gyro_sim.model.electronics.tumble`), its largest;
 - ``temperature``: the trimmed bias and the scale factor of the part calibrated at the
-  reference temperature, read at ``reference_c -+ 25 K`` (``Config.at_temperature``):
-  their temperature coefficients;
+  reference temperature, read at ``reference_c -+ 25 K`` (``Config.at_temperature``, the
+  loops settled there): their temperature coefficients;
 - ``vibration``: the drive-band sensitivity, the rate error of a 1 g tone at the drive in its
   velocity phase on E1 (axis 1) and E2 (axis 2), the full model's steady periodic response
   with the tone (:func:`gyro_sim.lab.vibration.drive_band`, shooting: the datasheet's record
@@ -35,13 +36,13 @@ batch it ran in. Datasheet procedures of their own (``gyro_sim.lab``) can replac
 """
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from gyro_sim.lab import vibration
 from gyro_sim.lab.options import FULL
-from gyro_sim.model import electronics, ensemble, noise
+from gyro_sim.model import electronics, ensemble, loops, noise
 from gyro_sim.model.params import Config, STANDARD_GRAVITY
 
 TESTS = ('static', 'rate', 'tumble', 'temperature', 'vibration')
@@ -116,15 +117,16 @@ def figures_of(tests: Sequence[str]) -> list[Figure]:
 
 def _rate(config: Config) -> dict[str, float]:
     part = electronics.calibrate(config)
-    s = part.sensitivity()
-    raw, _, quadrature = part.read_measured(*part.zero_rate, trim=False)
+    s = loops.sensitivity(config, part)
+    rest = loops.steady_reading(config, part)  # the part as it runs: its loops settled
+    raw = rest.rates + loops.trim(config, part)
     gain = np.abs([part.g1, part.g2])
     return {'gain_1': gain[0], 'gain_2': gain[1],
             'scale_factor_1': s[0, 0], 'scale_factor_2': s[1, 1],
             'cross_axis_12': s[0, 1], 'cross_axis_21': s[1, 0],
-            'bias_raw_1': raw[0, 0], 'bias_raw_2': raw[0, 1],
-            'quadrature_rate_1': quadrature[0, 0] / gain[0],
-            'quadrature_rate_2': quadrature[0, 1] / gain[1]}
+            'bias_raw_1': raw[0], 'bias_raw_2': raw[1],
+            'quadrature_rate_1': rest.quadrature[0] / gain[0],
+            'quadrature_rate_2': rest.quadrature[1] / gain[1]}
 
 
 def _static(config: Config) -> dict[str, float]:
@@ -147,9 +149,9 @@ def _temperature(config: Config) -> dict[str, float]:
     reference = config.temperature.reference_c
     bias, scale = [], []
     for offset in TEMPERATURE_OFFSETS:
-        hot = electronics.calibrate(config.at_temperature(reference + offset))
-        bias.append(part.read_measured(*hot.zero_rate)[0][0])
-        scale.append(np.diag(replace(part, matrix=hot.matrix).sensitivity()))
+        hot = config.at_temperature(reference + offset)  # its loops settle there
+        bias.append(loops.steady_reading(hot, part).rates)
+        scale.append(np.diag(loops.sensitivity(hot, part)))
     span = TEMPERATURE_OFFSETS[1] - TEMPERATURE_OFFSETS[0]
     bias_tc, scale_tc = (bias[1] - bias[0]) / span, (scale[1] - scale[0]) / span
     return {'bias_tc_1': bias_tc[0], 'bias_tc_2': bias_tc[1],

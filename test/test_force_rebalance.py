@@ -232,3 +232,20 @@ def test_temperature_coefficients_are_the_electrodes_and_the_damping_couplings()
 def test_feedback_tc_validated(value, message):
     with pytest.raises(params.ConfigError, match=message):
         rebalanced_config(feedback_tc=value)
+
+
+def test_the_lot_reads_the_command_too():
+    """The lot's rate and temperature figures of a rebalanced part: the loop's, not the open's."""
+    from gyro_sim.lot import figures
+    from gyro_sim.model import imperfections
+
+    config = rebalanced_config()
+    rate = figures._rate(config)
+    raw = imperfections.closed_forms(config)['zero-rate bias, raw (rad/s)']
+    assert rate['bias_raw_1'] == pytest.approx(raw[0], rel=2e-3)
+    assert rate['bias_raw_2'] == pytest.approx(raw[1], rel=2e-3)
+    assert abs(rate['cross_axis_12']) < 1e-5 and abs(rate['cross_axis_21']) < 1e-5
+    assert rate['scale_factor_1'] == pytest.approx(1.0, abs=1e-8)
+    t = config.temperature
+    temps = figures._temperature(config)
+    assert temps['scale_factor_tc_1'] == pytest.approx(t.stiffness_tc / 2, rel=1e-3)

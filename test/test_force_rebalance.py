@@ -249,3 +249,31 @@ def test_the_lot_reads_the_command_too():
     t = config.temperature
     temps = figures._temperature(config)
     assert temps['scale_factor_tc_1'] == pytest.approx(t.stiffness_tc / 2, rel=1e-3)
+
+
+def test_the_loop_shapes_the_pickoff_noise_alike_on_slow_and_full():
+    """
+    The pickoff noise reaches the rates through the loop's window on both models.
+
+    The fabricated part's readout filter, pickoff noise alone: the rate noise's ASD in band
+    and above the loop's bandwidth, slow against full within 15 % (the slow chain's own,
+    unshaped pickoff was 25 % above the full model at 200-500 Hz).
+    """
+    from scipy.signal import welch
+
+    data = yaml.safe_load((resources.config_dir() / 'fabricated.yaml').read_text())
+    data['readout'].pop('resolution')
+    data['noise'] = {'pickoff': 4e-9, 'seed': 3}
+    data['electronics'] = {'sense': {'mode': 'force_rebalance', 'bandwidth_hz': BANDWIDTH_HZ}}
+    config = params.config_from_dict(data)
+    fs = 5000.0
+    t = np.arange(0.0, 4.0, 1 / fs)
+    w, f = np.zeros((t.size, 3)), np.tile((0.0, 0.0, G), (t.size, 1))
+    bands = ((3.0, 50.0), (50.0, 150.0), (200.0, 500.0))
+    asd = {}
+    for model in ('slow', 'full'):
+        rate = Emulator(config, model).run(t, w, f).rate[t > 0.3]
+        freqs, psd = welch(rate, fs, nperseg=1024, axis=0)
+        asd[model] = np.array([np.sqrt(psd[(freqs > a) & (freqs < b)].mean(axis=0))
+                               for a, b in bands])
+    np.testing.assert_allclose(asd['slow'], asd['full'], rtol=0.15)

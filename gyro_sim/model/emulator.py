@@ -104,6 +104,7 @@ PART = layout(
     ('fr_kp', (4, 4)), ('fr_ki', (4, 4)),  # its PI's gains (per unit s; and per tau)
     ('fr_g', (4, 4)),       # the slow flow's forcing per unit command
     ('fr_unit', (4,)),      # the groups per unit command (loops.command_unit)
+    ('fr_pickoff', ()),     # slow: the pickoff noise on each window amplitude a period (rad)
     ('fr_period', ()),      # the loop's step, the drive period (tau)
     ('fr_v0', (4,)),        # the calibration's settled command at rest
     ('fr_scale', (2,)),     # rad/s per unit command: Om1 per v_c2, Om2 per v_c1
@@ -581,8 +582,9 @@ def _rebalance_interval(part, state, v, s, tau0, tau1):
     The flow runs with the command's forcing ``G v`` held over the period
     (:func:`loops.rebalance_forcing`), and a moving drive's terms (:func:`_driven_flow`); at
     its end the PI steps on the period's mean of the amplitudes (trapezoidal over the
-    steps; in the reference's frame), as the full model's loop on its window (docs/loops.md:
-    a continuous loop misses the full model's by 1.7-2.9 %).
+    steps; in the reference's frame) plus the pickoff noise the demodulator averages over
+    it, as the full model's loop on its window (docs/loops.md: a continuous loop misses the
+    full model's by 1.7-2.9 %).
     """
     x, p, mu_z = v.x, v.p, v.c.mu_z
     index = int(state[STATE.index.start])
@@ -594,6 +596,7 @@ def _rebalance_interval(part, state, v, s, tau0, tau1):
     brownian = p[noise.P_BROWNIAN] != 0.0
     envelope = p[noise.P_ENVELOPE] != 0.0
     k, nl = s.k, s.nl
+    pickoff, seed = part[PART.fr_pickoff.start], int(p[noise.P_SEED])
     tau, j = tau0, 0
     while tau < tau1:
         end = (state[STATE.fr_k.start] + 1.0) * period
@@ -625,6 +628,10 @@ def _rebalance_interval(part, state, v, s, tau0, tau1):
             for m in range(4):
                 mean[m] = total[m] / period
                 total[m] = 0.0
+            if pickoff != 0.0:  # what the demodulator reads: the pickoff's share of the window
+                rng.normals(seed, rng.WINDOW_PICKOFF, int(state[STATE.fr_k.start]) + 1, v.z[:4])
+                for m in range(4):
+                    mean[m] += pickoff * v.z[m]
             loops.rebalance_step(cmd, xi, mean, view(part, PART.fr_kp), view(part, PART.fr_ki),
                                  period)
             state[STATE.fr_k.start] += 1.0
@@ -952,8 +959,11 @@ class Emulator:
         psd = np.zeros((readout_chain.CHANNELS, readout_chain.CHANNELS))
         if self.model == 'slow' and config.noise.pickoff:
             # white pickoff noise on each demodulated amplitude component (two-sided PSD
-            # sigma^2), through the part's linear readout
+            # sigma^2), through the part's linear readout; by force rebalance the rates get
+            # theirs through the loop's window (_rebalance_interval), as the full model's
             lin = self._readout_matrix()
+            if self._rebalance is not None:
+                lin[:2] = 0.0
             psd += config.noise.pickoff**2 * lin @ lin.T
         psd[0, 0] += config.noise.rate_white**2
         psd[1, 1] += config.noise.rate_white**2
@@ -1025,6 +1035,9 @@ class Emulator:
             nl = self._slow.flow.nl.copy()
             nl[slow.NL_FORCED] = 1.0
             fields['nl'] = nl
+            # a two-sided density p^2 on each amplitude, averaged over the period T: p^2 / T
+            fields['fr_pickoff'] = self.config.noise.pickoff * math.sqrt(
+                self._sc.w_t / fields['fr_period'])
         return fields
 
     def nulling(self) -> dict[str, float]:

@@ -37,6 +37,7 @@ BUS_DROP = 10       # the output stage's lost samples, per output sample
 VIBRATION = 11      # the random vibration's realization on the full and cubic models' grid
 VIBRATION_ENVELOPE = 12  # the slow model's drive-band forcing by the random vibration
 DRIVE_LOOP = 13     # the drive loop's amplitude and phase noise, per drive period
+WINDOW_PICKOFF = 14  # the slow model's pickoff noise on force rebalance's window, per period
 
 
 @jit

@@ -164,13 +164,6 @@ def settled_part(config: Config, force_si: tuple[float, float, float] = electron
     return nulled(config, settled_u(config, model, tuple(force_si)))
 
 
-def zero_rate_response(config: Config, force_si: tuple[float, float, float] = electronics.FLAT,
-                       model: str = 'full') -> tuple[complex, complex, np.ndarray]:
-    """:func:`electronics.zero_rate_response` of the closed-loop part, settled there."""
-    return electronics.zero_rate_response(settled_part(config, force_si, model),
-                                          tuple(force_si), model)
-
-
 def closed_forms(config: Config) -> dict:
     """
     Return ``imperfections.closed_forms`` of the closed-loop ``config`` (docs/loops.md).
@@ -485,14 +478,10 @@ def rebalance_closed_forms(config: Config) -> dict:
 
 def sensitivity(config: Config, readout: electronics.Readout, model: str = 'full') -> np.ndarray:
     """Return ``S[j, k]`` (2, 2): axis ``j``'s steady reading per rate about ``E(k+1)``, small."""
-    rate = electronics.CALIBRATION_RATE
-    columns = []
-    for k in (0, 1):
-        om = np.zeros(3)
-        om[k] = rate
-        columns.append((steady_reading(config, readout, om, model=model).rates
-                        - steady_reading(config, readout, -om, model=model).rates) / (2 * rate))
-    return np.column_stack(columns)
+    def reading(rate):
+        return (steady_reading(config, readout, rate, model=model).rates,)
+
+    return np.column_stack([electronics.rate_derivative(reading, k)[0] for k in (0, 1)])
 
 
 def trim(config: Config, readout: electronics.Readout, model: str = 'full') -> np.ndarray:

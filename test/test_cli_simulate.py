@@ -305,6 +305,21 @@ def test_calibrate_prints_the_errors_of_a_fabricated_part_beside_their_closed_fo
     assert float(rows['zero-rate bias, trimmed (rad/s)'][0]) == 0.0
 
 
+def test_calibrate_prints_a_rebalanced_part_as_its_command_reads_it(capsys):
+    """Force rebalance: the rate per unit command and the errors the loop leaves, closed forms."""
+    assert cli.main(['calibrate', '--config', 'rebalanced']) == 0
+    out = capsys.readouterr().out
+    rows = {line[:44].strip(): line[44:].split() for line in out.splitlines()
+            if line[:44].strip() and len(line[44:].split()) == 4}
+    model_1, closed_1, model_2, closed_2 = map(float, rows['zero-rate bias, raw (rad/s)'])
+    assert closed_1 == pytest.approx(model_1, rel=2e-3) and model_1 < 0
+    assert closed_2 == pytest.approx(model_2, rel=2e-3) and model_2 > 0
+    assert all(abs(float(v)) < 1e-3 for v in rows['cross-axis sensitivity (%)'])
+    per_command = [line.split() for line in out.splitlines()
+                   if line.startswith(calibrate.AXES) and len(line.split()) == 7]
+    assert [float(row[-1]) for row in per_command] == pytest.approx([5e-4, 5e-4], abs=1e-4)
+
+
 def test_the_scenario_doc_names_every_column():
     doc = (Path(__file__).resolve().parent.parent / 'docs' / 'scenarios.md').read_text()
     for name in samples.header():

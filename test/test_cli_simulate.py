@@ -290,11 +290,16 @@ def test_progress_on_a_terminal_redraws_one_line_and_always_ends_it():
     assert ' 25%' in text and '1.0 s elapsed' in text and 'ETA 3.0 s' in text
 
 
-def test_calibrate_prints_the_errors_of_a_fabricated_part_beside_their_closed_forms(capsys):
-    assert cli.main(['calibrate', '--config', 'fabricated']) == 0
+def _calibrate(capsys, name: str) -> tuple[str, dict[str, list[str]]]:
+    """Run ``gyro-sim calibrate --config name``: its output and its error rows by name."""
+    assert cli.main(['calibrate', '--config', name]) == 0
     out = capsys.readouterr().out
-    rows = {line[:44].strip(): line[44:].split() for line in out.splitlines()
-            if line[:44].strip() and len(line[44:].split()) == 4}
+    return out, {line[:44].strip(): line[44:].split() for line in out.splitlines()
+                 if line[:44].strip() and len(line[44:].split()) == 4}
+
+
+def test_calibrate_prints_the_errors_of_a_fabricated_part_beside_their_closed_forms(capsys):
+    _, rows = _calibrate(capsys, 'fabricated')
     model_1, closed_1, model_2, closed_2 = map(float, rows['cross-axis sensitivity (%)'])
     assert 0.3 < model_1 < 3 and 0.3 < model_2 < 3  # a real part's cross-axis sensitivity
     assert closed_1 == pytest.approx(model_1, rel=0.05)
@@ -307,10 +312,7 @@ def test_calibrate_prints_the_errors_of_a_fabricated_part_beside_their_closed_fo
 
 def test_calibrate_prints_a_rebalanced_part_as_its_command_reads_it(capsys):
     """Force rebalance: the rate per unit command and the errors the loop leaves, closed forms."""
-    assert cli.main(['calibrate', '--config', 'rebalanced']) == 0
-    out = capsys.readouterr().out
-    rows = {line[:44].strip(): line[44:].split() for line in out.splitlines()
-            if line[:44].strip() and len(line[44:].split()) == 4}
+    out, rows = _calibrate(capsys, 'rebalanced')
     model_1, closed_1, model_2, closed_2 = map(float, rows['zero-rate bias, raw (rad/s)'])
     assert closed_1 == pytest.approx(model_1, rel=2e-3) and model_1 < 0
     assert closed_2 == pytest.approx(model_2, rel=2e-3) and model_2 > 0

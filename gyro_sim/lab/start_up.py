@@ -71,7 +71,7 @@ def amplitude_rate(config: Config) -> float:
 def nulling_rate(config: Config) -> float:
     """Return the quadrature nulling's rate ``w_c`` (1/s), 0 when it is off."""
     nulling = config.electronics.quadrature_nulling
-    return 2 * math.pi * nulling.bandwidth_hz if nulling.enabled else 0.0
+    return 2 * math.pi * nulling.bandwidth_hz if loops.enabled(config) else 0.0
 
 
 def deficit_time(slope: float, curvature: float, error: float, w_a: float) -> float:
@@ -109,7 +109,7 @@ def start_up(config: Config, options: Options, model: str = 'full') -> StartUp:
     unlocked = np.flatnonzero(readings.faults.astype(int) & DRIVE_UNLOCKED)
     nan = np.full(2, math.nan)
     slope, curvature, leak, closed = nan, nan, nan, nan
-    if config.electronics.sense.mode == 'open_loop':  # force rebalance: no steady reading
+    if not loops.rebalance_enabled(config):  # force rebalance: no steady reading
         slope, curvature = loops.reading_per_amplitude(config)
         leak = loops.nulling_leak(config) if w_c else np.zeros(2)
         if not w_c:  # with nulling: its plant moves with A, no closed form (measured only)

@@ -322,13 +322,11 @@ def closed_forms(config: Config) -> dict[str, Any]:
     quadrature nulling on, the closed-loop part's (:func:`loops.closed_forms`); by force
     rebalance, :func:`loops.rebalance_closed_forms` (a table without the relative change).
     """
-    if config.electronics.quadrature_nulling.enabled:
-        from gyro_sim.model import loops  # loops builds on electronics, as this module
+    from gyro_sim.model import loops  # loops builds on electronics, as this module
 
+    if loops.enabled(config):
         return loops.closed_forms(config)
-    if config.electronics.sense.mode == 'force_rebalance':
-        from gyro_sim.model import loops
-
+    if loops.rebalance_enabled(config):
         return loops.rebalance_closed_forms(config)
     g0 = perfect_gains(config)
     gains = pickoff_mixing(config, mechanical_gain_matrix(config))

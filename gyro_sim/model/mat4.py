@@ -15,19 +15,21 @@ import math
 
 from gyro_sim.model.jit import jit
 
-#: Terms of the Taylor series of :func:`expm` after scaling (its norm is at most 1/4 then).
+#: Most terms of the Taylor series of :func:`expm` after scaling (its norm is at most 1/4
+#: then); it stops at the first term whose largest element is below ``EXPM_SMALL``, against
+#: a sum whose diagonal is at least 3/4: the rest adds less than half an ulp of it.
 EXPM_TERMS = 14
+EXPM_SMALL = 2.0**-56
 
 
 @jit(inline=True)
-def matmul(a, b, out, scale=1.0, divisor=1.0):
+def matmul(a, b, out, scale=1.0):
     """
-    ``out = a b scale / divisor`` of n x n matrices (``out`` must not be ``a`` or ``b``).
+    ``out = a b scale`` of n x n matrices (``out`` must not be ``a`` or ``b``).
 
-    Each element is ``sum * scale / divisor`` in that order, so that the Taylor terms of
-    :func:`expm` take one pass; with the defaults it is exactly ``a b`` (``x * 1.0 / 1.0`` is
-    ``x``, and the compiler drops both operations). Returns the largest ``|out|`` element,
-    which a caller normalizing the product needs (computed only where it is used).
+    Each element is ``sum * scale``; with the default it is exactly ``a b`` (``x * 1.0`` is
+    ``x``, and the compiler drops it). Returns the largest ``|out|`` element, which a caller
+    normalizing the product or ending a series needs (computed only where it is used).
     """
     big = 0.0
     size = a.shape[0]
@@ -36,7 +38,7 @@ def matmul(a, b, out, scale=1.0, divisor=1.0):
             acc = 0.0
             for q in range(size):
                 acc += a[m, q] * b[q, n]
-            out[m, n] = acc * scale / divisor
+            out[m, n] = acc * scale
             big = max(big, abs(out[m, n]))
     return big
 
@@ -69,11 +71,13 @@ def expm(a, factor, out, term, tmp):
             term[m, n] = 1.0 if m == n else 0.0
             out[m, n] = term[m, n]
     for i in range(1, EXPM_TERMS + 1):
-        matmul(term, a, tmp, scale, i)
+        big = matmul(term, a, tmp, scale / i)
         for m in range(size):
             for n in range(size):
                 term[m, n] = tmp[m, n]
                 out[m, n] += tmp[m, n]
+        if big < EXPM_SMALL:
+            break
     for _ in range(squarings):
         matmul(out, out, tmp)
         for m in range(size):

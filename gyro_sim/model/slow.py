@@ -452,7 +452,7 @@ def _exponentials(l0, h, cache, mats):
     i = cursor[0]
     cursor[0] = (i + 1) % hs.shape[0]
     mat4.expm(l0, 0.5 * h, exps[i, 0], mats[0], mats[1])
-    mat4.expm(l0, h, exps[i, 1], mats[0], mats[1])
+    mat4.matmul(exps[i, 0], exps[i, 0], exps[i, 1])  # exp(L0 h) = exp(L0 h/2)^2
     hs[i] = h
     return exps[i, 0], exps[i, 1]
 

@@ -228,48 +228,63 @@ def step(u1, h, seed, index, sub, noisy, views, z):
     interval). The first call (``settled`` 0) puts the filter at its steady state for
     ``u1``, its noise stationary. ``z``: scratch of ``6 n`` normals.
     """
+    steps(u1, 1, h, seed, index, sub, noisy, views, z)
+
+
+@jit(inline=True)
+def steps(u, rows, h, seed, index, sub, noisy, views, z):
+    """
+    :func:`step` over ``rows`` steps of ``h`` s each (steps ``sub``, ``sub + 1``, ...).
+
+    ``u``: the inputs at their ends, row after row (``rows`` times the channels), in one
+    call: a step of its own costs the views' reference counts, more than its arithmetic.
+    """
     (a, b, c, sigma, white, dc, root, state, prev, out, settled, cache_h, cache, cursor,
      scratch) = views
     n = a.shape[0]
-    channels = u1.shape[0]
-    if noisy and n > 0:
-        rng.normals(seed, rng.FILTER, index, z[:channels * n], sub)
-    if settled[0] == 0.0:
-        settled[0] = 1.0
+    channels = prev.shape[0]
+    row, ready = cache[0], False  # the discretization of h, looked up on its first use
+    x = scratch[0, 0, :n]
+    for i in range(rows):
+        u0 = i * channels
+        if noisy and n > 0:
+            rng.normals(seed, rng.FILTER, index, z[:channels * n], sub + i)
+        if settled[0] == 0.0:
+            settled[0] = 1.0
+            for ch in range(channels):
+                for r in range(n):
+                    acc = dc[r] * u[u0 + ch]
+                    if noisy:
+                        for d in range(channels):
+                            for q in range(r + 1):
+                                acc += white[ch, d] * root[r, q] * z[d * n + q]
+                    state[ch, r] = acc
+        elif n > 0:
+            if not ready:
+                row, ready = _discretization(a, b, sigma, h, cache_h, cache, cursor, scratch), True
+            for ch in range(channels):
+                for r in range(n):
+                    acc = row[r, n] * prev[ch] + row[r, n + 1] * (u[u0 + ch] - prev[ch])
+                    for s in range(n):
+                        acc += row[r, s] * state[ch, s]
+                    if noisy:
+                        for d in range(channels):
+                            w = white[ch, d]
+                            if w != 0.0:
+                                for s in range(r + 1):
+                                    acc += w * row[r, n + 2 + s] * z[d * n + s]
+                    x[r] = acc
+                for r in range(n):
+                    state[ch, r] = x[r]
         for ch in range(channels):
-            for r in range(n):
-                acc = dc[r] * u1[ch]
-                if noisy:
-                    for d in range(channels):
-                        for q in range(r + 1):
-                            acc += white[ch, d] * root[r, q] * z[d * n + q]
-                state[ch, r] = acc
-    elif n > 0:
-        row = _discretization(a, b, sigma, h, cache_h, cache, cursor, scratch)
-        x = scratch[0, 0, :n]
-        for ch in range(channels):
-            for r in range(n):
-                acc = row[r, n] * prev[ch] + row[r, n + 1] * (u1[ch] - prev[ch])
-                for s in range(n):
-                    acc += row[r, s] * state[ch, s]
-                if noisy:
-                    for d in range(channels):
-                        w = white[ch, d]
-                        if w != 0.0:
-                            for s in range(r + 1):
-                                acc += w * row[r, n + 2 + s] * z[d * n + s]
-                x[r] = acc
-            for r in range(n):
-                state[ch, r] = x[r]
-    for ch in range(channels):
-        if n == 0:
-            out[ch] = u1[ch]
-        else:
-            y = 0.0
-            for r in range(n):
-                y += c[r] * state[ch, r]
-            out[ch] = y
-        prev[ch] = u1[ch]
+            if n == 0:
+                out[ch] = u[u0 + ch]
+            else:
+                y = 0.0
+                for r in range(n):
+                    y += c[r] * state[ch, r]
+                out[ch] = y
+            prev[ch] = u[u0 + ch]
 
 
 @jit

@@ -108,12 +108,19 @@ PART = layout(
     ('fr_period', ()),      # the loop's step, the drive period (tau)
     ('fr_v0', (4,)),        # the calibration's settled command at rest
     ('fr_scale', (2,)),     # rad/s per unit command: Om1 per v_c2, Om2 per v_c1
+    ('fr_block', ()),       # slow: the whole drive periods of one step (at most max_step)
+    ('fr_e', (4, 4)),       # slow: exp(L0 T) over a drive period T (loops.period_maps)
+    ('fr_p', (4, 4)),       # slow: the command's forcing over T, per unit command
+    ('fr_psi', (3, 4, 4)),  # slow: the forcing's over T per c_k r^k (k = 0, 1, 2)
     ('drive', ()),          # 1: the drive loop on (loops.Drive; full, cubic)
     ('drive_pole', (2,)),   # its amplitude's and phase's w T per drive period
     ('drive_std', (2,)),    # their noises per period (relative, rad)
     ('drive_l2', (2, 4, 4)),  # the slow flow's L0 at A (loops.drive_l2)
     ('drive_wb2', ()),      # its bounce stiffness per unit A^2 - 1
 )
+
+#: The most whole drive periods of one slow step by force rebalance (_rebalance_periods).
+FR_BLOCK = int(slow.MAX_STEP_PERIODS)
 
 #: A run's state; the bias processes (:func:`noise.initial_bias`) and scratch for the normal
 #: deviates follow these fields in the same buffer.
@@ -149,6 +156,9 @@ STATE = layout(
     ('fr_sum', (4,)),       # slow: this period's integral of the amplitudes so far
     ('fr_k', ()),           # slow: drive periods the loop has stepped
     ('fr_s', (4,)),         # scratch: the window's amplitudes
+    ('fr_fit', (3, 4)),     # scratch: the perturbation's fit over a step (slow.forcing_fit)
+    ('fr_f', (4, 4)),       # scratch: its forcing per period (f0, f1, f2) and the command's
+    ('fr_readings', (FR_BLOCK * readout_chain.CHANNELS,)),  # scratch: the chain's inputs
     ('drive_ap', (2,)),     # the drive loop's amplitude A (of Phi) and phase (rad)
     ('drive_k', ()),        # slow: drive periods the drive loop has stepped
     ('drive_b', (4, slow.B_SIZE)),  # scratch: the slow flow's b at A (loops.drive_flow)
@@ -279,9 +289,15 @@ def _interval(part, state, v, row):
 @jit(inline=True)
 def _readings(v, z_beta, z_alpha):
     """Write the readout chain's input of these amplitudes (:func:`electronics.read`)."""
-    r1, r2, p1, p2 = electronics.read(z_beta, z_alpha, v.readout)
-    u1 = v.readings
-    u1[0], u1[1], u1[2], u1[3], u1[4], u1[5] = r1, r2, p1.real, p1.imag, p2.real, p2.imag
+    _write_readings(v.readings, 0, z_beta, z_alpha, v.readout)
+
+
+@jit(inline=True)
+def _write_readings(u, at, z_beta, z_alpha, readout):
+    """Write :func:`electronics.read` of these amplitudes into ``u[at:at + 6]``."""
+    r1, r2, p1, p2 = electronics.read(z_beta, z_alpha, readout)
+    u[at], u[at + 1], u[at + 2], u[at + 3], u[at + 4], u[at + 5] = (r1, r2, p1.real, p1.imag,
+                                                                    p2.real, p2.imag)
 
 
 @jit(inline=True)
@@ -303,11 +319,16 @@ def _loop_read(part, state, v, z_beta, z_alpha, h, index, sub):
     """:func:`_chain_read`; by force rebalance the rates are the command's, calibrated."""
     _readings(v, z_beta, z_alpha)
     if part[PART.rebalance.start] != 0.0:
-        cmd, v0 = vector(state, STATE.fr_v), vector(part, PART.fr_v0)
-        scale = vector(part, PART.fr_scale)
-        v.readings[0] = scale[0] * (cmd[1] - v0[1])
-        v.readings[1] = scale[1] * (cmd[0] - v0[0])
+        _command_rates(v.readings, 0, vector(state, STATE.fr_v), vector(part, PART.fr_v0),
+                       vector(part, PART.fr_scale))
     _chain_step(v, h, index, sub)
+
+
+@jit(inline=True)
+def _command_rates(u, at, cmd, v0, scale):
+    """Write the rates force rebalance reads, ``scale (v - v0)`` (Om1 of v_c2, Om2 of v_c1)."""
+    u[at] = scale[0] * (cmd[1] - v0[1])
+    u[at + 1] = scale[1] * (cmd[0] - v0[0])
 
 
 @jit(inline=True)
@@ -410,6 +431,38 @@ class SlowRun(NamedTuple):
     envelope_mats: np.ndarray  # (3, 4, 4) scratch of noise.envelope_factor
 
 
+class Rebalancing(NamedTuple):
+    """Force rebalance's views for the slow model's steps, made once an interval."""
+
+    cmd: np.ndarray    # (4,) the command (v_c1, v_c2, v_s1, v_s2)
+    xi: np.ndarray     # (4,) its PI's integral
+    kp: np.ndarray     # (4, 4) the PI's gains
+    ki: np.ndarray     # (4, 4)
+    g: np.ndarray      # (4, 4) the flow's forcing per unit command
+    v0: np.ndarray     # (4,) the calibration's command at rest
+    scale: np.ndarray  # (2,) rad/s per unit command
+    e: np.ndarray      # (4, 4) exp(L0 T) (loops.period_maps)
+    p: np.ndarray      # (4, 4) the command's forcing over T
+    psi: np.ndarray    # (3, 4, 4) the forcing's over T per c_k r^k
+    total: np.ndarray  # (4,) this period's integral of the amplitudes so far
+    mean: np.ndarray   # (4,) scratch: the window's amplitudes
+    fit: np.ndarray    # (3, 4) scratch: slow.forcing_fit's coefficients
+    f: np.ndarray      # (4, 4) scratch: the forcing per period (f0, f1, f2) and G v
+    readings: np.ndarray  # (FR_BLOCK * 6,) scratch: the chain's inputs, period by period
+
+
+@jit(inline=True)
+def _rebalance_views(part, state):
+    """Return the :class:`Rebalancing` of the buffers."""
+    return Rebalancing(vector(state, STATE.fr_v), vector(state, STATE.fr_xi),
+                       view(part, PART.fr_kp), view(part, PART.fr_ki), view(part, PART.fr_g),
+                       vector(part, PART.fr_v0), vector(part, PART.fr_scale),
+                       view(part, PART.fr_e), view(part, PART.fr_p), view(part, PART.fr_psi),
+                       vector(state, STATE.fr_sum), vector(state, STATE.fr_s),
+                       view(state, STATE.fr_fit), view(state, STATE.fr_f),
+                       vector(state, STATE.fr_readings))
+
+
 @jit(inline=True)
 def _slow_views(part, state):
     """Return the :class:`SlowRun` of the buffers."""
@@ -475,7 +528,8 @@ def _slow_interval(part, state, v, s, tau0, tau1):
             z_beta, z_alpha = _reference(part, state, x)
             b = _null_half_step(part, state, v, s, z_beta, z_alpha, h)
         if driven:
-            b, k, nl, theta = _driven_flow(part, state, p, v.z, b, s.k, s.nl, tau0 + j * h, h)
+            b, k, nl, theta, _ = _driven_flow(part, state, p, v.z, b, s.k, s.nl, tau0 + j * h,
+                                              h)
         slow.lawson_steps(x, tau0 + j * h, h, 1, v.seg, s.l0, s.l3, k, b, nl, mu_z,
                           s.cache, s.mats, s.vecs, s.env)
         if driven:
@@ -508,7 +562,8 @@ def _driven_flow(part, state, p, z, b, k0, nl0, tau, h):
 
     The loop is autonomous, so it steps first: ``A`` and ``A^2`` are its means over the step
     (``A`` held over each period, as the full model holds it), which set the flow's ``b``,
-    ``K`` and ``nl`` (:func:`loops.drive_flow`). Returns them and the phase at ``tau``; the
+    ``K`` and ``nl`` (:func:`loops.drive_flow`). Returns them, the phase at ``tau`` and the
+    mean ``A`` (which scales force rebalance's command, a torque on the drive's motion); the
     state's frame turns by the phase's change after the step (:func:`_turn`).
 
     Parameters
@@ -551,7 +606,7 @@ def _driven_flow(part, state, p, z, b, k0, nl0, tau, h):
     k, nl = view(state, STATE.drive_flow_k), vector(state, STATE.drive_nl)
     b = loops.drive_flow(b, k0, nl0, view(part, PART.drive_l2), part[PART.drive_wb2.start],
                          a1, a2, view(state, STATE.drive_b), k, nl)
-    return b, k, nl, theta
+    return b, k, nl, theta, a1
 
 
 @jit(inline=True)
@@ -577,38 +632,45 @@ def _accumulate(total, w, z_beta, z_alpha):
 @jit  # compiled apart, as _driven_flow (called once an input interval)
 def _rebalance_interval(part, state, v, s, tau0, tau1):
     """
-    :func:`_slow_interval` by force rebalance: Lawson steps to each drive period's end.
+    :func:`_slow_interval` by force rebalance: the flow stepped to each drive period's end.
 
-    The flow runs with the command's forcing ``G v`` held over the period
-    (:func:`loops.rebalance_forcing`), and a moving drive's terms (:func:`_driven_flow`); at
-    its end the PI steps on the period's mean of the amplitudes (trapezoidal over the
-    steps; in the reference's frame) plus the pickoff noise the demodulator averages over
-    it, as the full model's loop on its window (docs/loops.md: a continuous loop misses the
-    full model's by 1.7-2.9 %).
+    Whole periods go up to ``fr_block`` at a time (:func:`_rebalance_periods`); a piece of a
+    period at the interval's ends in one Lawson step, with the command's forcing ``G v`` held
+    (:func:`loops.rebalance_forcing`) and a moving drive's terms (:func:`_driven_flow`). At
+    each period's end the PI steps on the period's mean of the amplitudes (trapezoidal over
+    its pieces; in the reference's frame) plus the pickoff noise the demodulator averages
+    over it, as the full model's loop on its window (docs/loops.md: a continuous loop misses
+    the full model's by 1.7-2.9 %).
     """
     x, p, mu_z = v.x, v.p, v.c.mu_z
+    fr = _rebalance_views(part, state)
     index = int(state[STATE.index.start])
     period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
-    w_t = part[PART.w_t.start]
+    block = int(part[PART.fr_block.start])
     driven = part[PART.drive.start] != 0.0
-    cmd, xi = vector(state, STATE.fr_v), vector(state, STATE.fr_xi)
-    total, mean = vector(state, STATE.fr_sum), vector(state, STATE.fr_s)
     brownian = p[noise.P_BROWNIAN] != 0.0
     envelope = p[noise.P_ENVELOPE] != 0.0
     k, nl = s.k, s.nl
-    pickoff, seed = part[PART.fr_pickoff.start], int(p[noise.P_SEED])
     tau, j = tau0, 0
     while tau < tau1:
-        end = (state[STATE.fr_k.start] + 1.0) * period
+        done = state[STATE.fr_k.start]
+        whole = int(math.floor(tau1 / period)) - int(done)
+        if whole > 0 and (done + whole) * period > tau1:
+            whole -= 1
+        if whole > 0 and tau == done * period:
+            m = min(whole, block)
+            _rebalance_periods(part, state, v, s, fr, tau, m, index, j)
+            tau, j = (done + m) * period, j + m
+            continue
+        end = (done + 1.0) * period
         b_end = min(end, tau1)
         h = b_end - tau
-        b = loops.rebalance_forcing(s.b, view(part, PART.fr_g), cmd,
-                                    view(state, STATE.null_flow_b))
+        b = loops.rebalance_forcing(s.b, fr.g, fr.cmd, view(state, STATE.null_flow_b))
         z_beta, z_alpha = _reference(part, state, x)
-        _accumulate(total, 0.5 * h, z_beta, z_alpha)
+        _accumulate(fr.total, 0.5 * h, z_beta, z_alpha)
         theta = 0.0
         if driven:
-            b, k, nl, theta = _driven_flow(part, state, p, v.z, b, s.k, s.nl, tau, h)
+            b, k, nl, theta, _ = _driven_flow(part, state, p, v.z, b, s.k, s.nl, tau, h)
         slow.lawson_steps(x, tau, h, 1, v.seg, s.l0, s.l3, k, b, nl, mu_z,
                           s.cache, s.mats, s.vecs, s.env)
         if driven:
@@ -623,20 +685,123 @@ def _rebalance_interval(part, state, v, s, tau0, tau1):
                                          s.envelope_mats)
             noise.slow_envelope(x, chol, p, index, j, v.z)
         z_beta, z_alpha = _reference(part, state, x)
-        _accumulate(total, 0.5 * h, z_beta, z_alpha)
+        _accumulate(fr.total, 0.5 * h, z_beta, z_alpha)
         if b_end >= end - 1e-12 * period:
             for m in range(4):
-                mean[m] = total[m] / period
-                total[m] = 0.0
-            if pickoff != 0.0:  # what the demodulator reads: the pickoff's share of the window
-                rng.normals(seed, rng.WINDOW_PICKOFF, int(state[STATE.fr_k.start]) + 1, v.z[:4])
-                for m in range(4):
-                    mean[m] += pickoff * v.z[m]
-            loops.rebalance_step(cmd, xi, mean, view(part, PART.fr_kp), view(part, PART.fr_ki),
-                                 period)
-            state[STATE.fr_k.start] += 1.0
-        _loop_read(part, state, v, z_beta, z_alpha, h / w_t, index, j)
+                fr.mean[m] = fr.total[m] / period
+                fr.total[m] = 0.0
+            _rebalance_window(part, state, v, fr, period)
+        _rebalance_read(part, v, fr, z_beta, z_alpha, h, index, j)
         tau, j = b_end, j + 1
+
+
+@jit(inline=True)
+def _rebalance_window(part, state, v, fr, period):
+    """Step the PI on a drive period's window ``fr.mean``, with the pickoff noise in it."""
+    counter = int(state[STATE.fr_k.start]) + 1
+    pickoff = part[PART.fr_pickoff.start]
+    if pickoff != 0.0:
+        _window_pickoff(fr.mean, pickoff, int(v.p[noise.P_SEED]), counter, v.z)
+    loops.rebalance_step(fr.cmd, fr.xi, fr.mean, fr.kp, fr.ki, period)
+    state[STATE.fr_k.start] = counter
+
+
+@jit(inline=True)
+def _window_pickoff(mean, pickoff, seed, counter, z):
+    """Add what the demodulator reads of the pickoff noise over drive period ``counter``."""
+    rng.normals(seed, rng.WINDOW_PICKOFF, counter, z[:4])
+    for m in range(4):
+        mean[m] += pickoff * z[m]
+
+
+@jit(inline=True)
+def _rebalance_read(part, v, fr, z_beta, z_alpha, h, index, sub):
+    """:func:`_loop_read` of a rebalanced slow part over ``h`` (tau), its views made."""
+    _readings(v, z_beta, z_alpha)
+    _command_rates(v.readings, 0, fr.cmd, fr.v0, fr.scale)
+    _chain_step(v, h / part[PART.w_t.start], index, sub)
+
+
+@jit(inline=True)
+def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
+    """
+    ``m`` whole drive periods from ``tau`` (a period's start) by force rebalance, one step.
+
+    The perturbation is fitted once over the step (:func:`slow.forcing_fit`, its stages
+    carrying the step's first command); then each period takes the exact linear map with
+    the fit's and the command's forcing (:func:`loops.period_maps`), the bounce's exact step,
+    the noises (``j + n``: the interval's step) and the PI on the period's window
+    (trapezoidal, as the pieces'); the readings of each period's end go to the readout chain
+    in one call (:func:`readout_chain.steps`). docs/loops.md "The slow model's periods".
+    """
+    x, p, mu_z, seg, z = v.x, v.p, v.c.mu_z, v.seg, v.z
+    period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
+    h = m * period
+    cmd, xi, kp, ki, mean = fr.cmd, fr.xi, fr.kp, fr.ki, fr.mean
+    fit, f, psi, e_t, p_t, g_t = fr.fit, fr.f, fr.psi, fr.e, fr.p, fr.g
+    b, k, nl, theta, a = s.b, s.k, s.nl, 0.0, 1.0
+    driven = part[PART.drive.start] != 0.0
+    if driven:
+        b, k, nl, theta, a = _driven_flow(part, state, p, z, s.b, s.k, s.nl, tau, h)
+    rot = complex(math.cos(theta), -math.sin(theta))  # loops.rotate: the reference's frame
+    wb2, zeta2 = slow.bounce_terms(x, seg, tau, nl, s.env, s.vecs[8, :3])
+    g = f[3]
+    for r in range(4):
+        g[r] = a * (g_t[r, 0] * cmd[0] + g_t[r, 1] * cmd[1] + g_t[r, 2] * cmd[2]
+                    + g_t[r, 3] * cmd[3])
+    e_half, e_full = slow._exponentials(s.l0, h, s.cache, s.mats)
+    slow.forcing_fit(x, tau, h, seg, s.l3, k, b, nl, g, zeta2, e_half, e_full, s.vecs,
+                     s.env, fit)
+    for r in range(4):  # period n's forcing: f0 + n f1 + n^2 f2
+        f0 = f1 = f2 = 0.0
+        for q in range(4):
+            f0 += psi[0, r, q] * fit[0, q] + psi[1, r, q] * fit[1, q] + psi[2, r, q] * fit[2, q]
+            f1 += period * (psi[0, r, q] * fit[1, q] + 2.0 * psi[1, r, q] * fit[2, q])
+            f2 += period * period * psi[0, r, q] * fit[2, q]
+        f[0, r], f[1, r], f[2, r] = f0, f1, f2
+    brownian = p[noise.P_BROWNIAN] != 0.0
+    envelope = p[noise.P_ENVELOPE] != 0.0
+    chol, envelope_chol = s.noise_mats[2], s.envelope_mats[2]
+    if brownian:
+        chol = noise.brownian_factor(e_t, period, p, s.diffusion, s.stationary, s.noise_mats)
+    if envelope:
+        envelope_chol = noise.envelope_factor(e_t, period, p, s.envelope,
+                                              s.envelope_stationary, s.envelope_mats)
+    pickoff, seed = part[PART.fr_pickoff.start], int(p[noise.P_SEED])
+    y, wb2_noise, counter = s.vecs[7], nl[slow.NL_WB2], int(state[STATE.fr_k.start])
+    u, readout, v0, scale = fr.readings, v.readout, fr.v0, fr.scale
+    # the loop over locals: a view taken from a tuple inside it costs a reference count
+    for n in range(m):
+        z_alpha0, z_beta0 = complex(x[0], x[1]) * rot, complex(x[2], x[3]) * rot
+        for r in range(4):
+            acc = f[0, r] + n * f[1, r] + n * n * f[2, r]
+            for q in range(4):
+                acc += e_t[r, q] * x[q] + a * p_t[r, q] * cmd[q]
+            y[r] = acc
+        x[0], x[1], x[2], x[3] = y[0], y[1], y[2], y[3]
+        t = tau + n * period
+        x[4], x[5] = slow._bounce_step(x[4], x[5], t, t + period, seg, wb2, mu_z)
+        if brownian:
+            noise.slow_brownian(x, chol, period, p, wb2_noise, mu_z, index, j + n, z)
+        if envelope:
+            noise.slow_envelope(x, envelope_chol, p, index, j + n, z)
+        z_alpha, z_beta = complex(x[0], x[1]) * rot, complex(x[2], x[3]) * rot
+        mean[0] = 0.5 * (z_alpha0.real + z_alpha.real)
+        mean[1] = 0.5 * (z_alpha0.imag + z_alpha.imag)
+        mean[2] = 0.5 * (z_beta0.real + z_beta.real)
+        mean[3] = 0.5 * (z_beta0.imag + z_beta.imag)
+        counter += 1
+        if pickoff != 0.0:
+            _window_pickoff(mean, pickoff, seed, counter, z)
+        loops.rebalance_step(cmd, xi, mean, kp, ki, period)
+        at = n * readout_chain.CHANNELS
+        _write_readings(u, at, z_beta, z_alpha, readout)
+        _command_rates(u, at, cmd, v0, scale)
+    state[STATE.fr_k.start] = counter
+    if driven:
+        _turn(state, x, theta)
+    readout_chain.steps(u, m, period / part[PART.w_t.start], seed, index, j,
+                        p[noise.P_WHITE] != 0.0, v.chain, z)
 
 
 @jit(inline=True)
@@ -995,7 +1160,7 @@ class Emulator:
             fields.update(grid_h=h, period_s=2 * math.pi / part.w_d,
                           pickoff_std=self.config.noise.pickoff * math.sqrt(sc.w_t / (2 * h)))
         fields.update(self._nulling_fields())
-        fields.update(self._rebalance_fields())
+        fields.update(self._rebalance_fields(h * electronics.DEMOD_SAMPLES))
         if self._drive is not None:
             fields.update(drive=1.0, drive_pole=self._drive.pole, drive_std=self._drive.std,
                           drive_l2=self._drive.l2, drive_wb2=self._drive.wb2)
@@ -1021,7 +1186,7 @@ class Emulator:
             fields['nl'] = nl
         return fields
 
-    def _rebalance_fields(self) -> dict:
+    def _rebalance_fields(self, period: float) -> dict:
         """Return force rebalance's fields of :data:`PART` (none when the sense is open)."""
         r = self._rebalance
         if r is None:
@@ -1038,6 +1203,11 @@ class Emulator:
             # a two-sided density p^2 on each amplitude, averaged over the period T: p^2 / T
             fields['fr_pickoff'] = self.config.noise.pickoff * math.sqrt(
                 self._sc.w_t / fields['fr_period'])
+            # whole periods a step (_rebalance_periods), T the kernels' own drive period
+            whole = math.floor(self._slow.max_step / period * (1 + 1e-12))
+            fields['fr_block'] = min(FR_BLOCK, max(1, whole))
+            fields['fr_e'], fields['fr_p'], fields['fr_psi'] = loops.period_maps(
+                self._slow.flow.l0, fields['fr_g'], period)
         return fields
 
     def nulling(self) -> dict[str, float]:

@@ -519,6 +519,28 @@ def forcing_per_command(loop: Rebalance, config: Config) -> np.ndarray:
     return loop.g * (unit / command_unit(config.reference()))
 
 
+def period_maps(l0: np.ndarray, g: np.ndarray, period: float) -> tuple[np.ndarray, ...]:
+    """
+    Return the slow flow's maps over one drive period ``T`` for its steps of whole periods.
+
+    ``s(T) = E s(0) + P v + sum_k Psi_k c_k`` for ``s' = L0 s + G v + sum_k c_k r^k``:
+    ``E = exp(L0 T)``, ``Psi_k = int_0^T exp(L0 (T - r)) r^k dr`` (k = 0, 1, 2), ``P = Psi_0 G``
+    (docs/loops.md "The slow model's periods"). Van Loan's block exponential. Returns
+    ``(E (4, 4), P (4, 4), Psi (3, 4, 4))``.
+    """
+    from scipy.linalg import expm  # 0.15 s to import: only for a rebalanced slow part
+
+    n = l0.shape[0]
+    block = np.zeros((4 * n, 4 * n))
+    block[:n, :n] = l0
+    for k in range(3):
+        block[k * n:(k + 1) * n, (k + 1) * n:(k + 2) * n] = np.eye(n)
+    x = expm(block * period)
+    # x's first row of blocks: exp(L0 T), then int exp(L0 (T - r)) r^k / k! dr
+    psi = np.stack([x[:n, (k + 1) * n:(k + 2) * n] * math.factorial(k) for k in range(3)])
+    return x[:n, :n], psi[0] @ g, psi
+
+
 @jit(inline=True)
 def rebalance_groups(buf, v, unit):
     """Apply the command ``v`` (4,) to the groups: ``mu_ds, k_ds -= v unit`` (unit: (4,))."""

@@ -480,6 +480,24 @@ def advance(x, tau0, tau1, seg, l0, l3, k, b, nl, mu_z, max_step, cache, mats, v
                         env)
 
 
+@jit(inline=True)
+def bounce_terms(x, seg, t, nl, env, om):
+    """
+    ``(wb2, zeta2)`` a step from ``t`` holds: the bounce's stiffness, its ``<zeta^2>``.
+
+    The stiffness with the drive's and the tilts' mean coupling, ``<zeta^2>`` as the tilts
+    see it (the vibration's rectified share with ``env``); ``om`` (3,) gets the rates at ``t``.
+    """
+    _rates(seg, t, om)
+    mean_tilt2 = 0.125 * (x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2)
+    wb2 = max(nl[NL_WB2] - om[0] ** 2 - om[1] ** 2 + nl[NL_IOTA_CZ] * mean_tilt2, 1e-12)
+    zq = -f3_at(seg, t) / wb2
+    zeta2 = zq * zq + 0.5 * ((x[4] - zq) ** 2 + x[5]**2 / wb2)
+    if env.shape[0] != 0:
+        zeta2 += slow_environment.mean_square(env)
+    return wb2, zeta2
+
+
 @jit
 def lawson_steps(x, tau0, h, n_steps, seg, l0, l3, k, b, nl, mu_z, cache, mats, vecs, env):
     """:func:`advance`'s ``n_steps`` equal steps ``h`` from ``tau0`` (its arguments)."""
@@ -491,15 +509,8 @@ def lawson_steps(x, tau0, h, n_steps, seg, l0, l3, k, b, nl, mu_z, cache, mats, 
         t = tau0 + i * h
         s[:] = x[:4]
         zeta, zeta_d = x[4], x[5]
-        # Bounce stiffness with the drive's and the tilts' mean coupling; <zeta^2> for tilts.
-        _rates(seg, t, om)
-        mean_tilt2 = 0.125 * (s[0] ** 2 + s[1] ** 2 + s[2] ** 2 + s[3] ** 2)
-        wb2 = max(nl[NL_WB2] - om[0] ** 2 - om[1] ** 2 + nl[NL_IOTA_CZ] * mean_tilt2, 1e-12)
+        wb2, zeta2 = bounce_terms(x, seg, t, nl, env, om)
         f3 = f3_at(seg, t)
-        zq = -f3 / wb2
-        zeta2 = zq * zq + 0.5 * ((zeta - zq) ** 2 + zeta_d**2 / wb2)
-        if env.shape[0] != 0:  # the vibration's bounce: its rectified share
-            zeta2 += slow_environment.mean_square(env)
         # Lawson RK4: s1 = E s + h/6 (E k1 + 2 E_h (k2 + k3) + k4).
         _perturbation(s, om, om_dot, f3, l3, k, b, nl, zeta2, k1, t, env)
         for m in range(4):
@@ -527,6 +538,66 @@ def lawson_steps(x, tau0, h, n_steps, seg, l0, l3, k, b, nl, mu_z, cache, mats, 
             x[m] = es[m] + h / 6.0 * (y[m] + 2.0 * eh[m] + k4[m])
         x[4], x[5] = _bounce_step(zeta, zeta_d, t, t + h, seg, wb2, mu_z)
     return x
+
+
+@jit
+def forcing_fit(x, t, h, seg, l3, k, b, nl, g, zeta2, e_half, e_full, vecs, env, c):
+    """
+    Fit the perturbation over a step ``h`` from ``t``: ``N(q) ~ c[0] + c[1] q + c[2] q^2``.
+
+    :func:`_perturbation` at Lawson RK4's stages (as :func:`lawson_steps` takes them) through
+    ``t``, ``t + h/2`` and ``t + h``, the stages propagated with ``N + g``: a constant forcing
+    that the caller integrates apart (docs/loops.md "The slow model's periods").
+
+    Parameters
+    ----------
+    x : (6,) float
+        The slow state at ``t``.
+    t, h : float
+        The step's start and length (tau).
+    seg, l3, k, b, nl : the flow's input segment and terms, as :func:`lawson_steps` takes them.
+    g : (4,) float
+        The constant forcing the stages carry beside ``N``.
+    zeta2 : float
+        The bounce's ``<zeta^2>`` over the step (:func:`bounce_terms`).
+    e_half, e_full : (4, 4) float
+        ``exp(L0 h/2)``, ``exp(L0 h)``.
+    vecs : (9, 4) float
+        Scratch.
+    env : (n, slow_environment.ROW.size) float
+        The environment's rows.
+    c : (3, 4) float
+        Out: the fit's coefficients (per tau^0, tau^1, tau^2).
+    """
+    n1, n2, n3, n4 = vecs[0], vecs[1], vecs[2], vecs[3]
+    s, eh, y, om = vecs[4], vecs[5], vecs[6], vecs[8, :3]
+    om_dot = seg[OM_DOT:OM_DOT + 3]
+    s[:] = x[:4]
+    _rates(seg, t, om)
+    _perturbation(s, om, om_dot, f3_at(seg, t), l3, k, b, nl, zeta2, n1, t, env)
+    for m in range(4):
+        y[m] = s[m] + 0.5 * h * (n1[m] + g[m])
+    mat4.matvec(e_half, y, eh)
+    _rates(seg, t + 0.5 * h, om)
+    f3 = f3_at(seg, t + 0.5 * h)
+    _perturbation(eh, om, om_dot, f3, l3, k, b, nl, zeta2, n2, t + 0.5 * h, env)
+    mat4.matvec(e_half, s, eh)
+    for m in range(4):
+        y[m] = eh[m] + 0.5 * h * (n2[m] + g[m])
+    _perturbation(y, om, om_dot, f3, l3, k, b, nl, zeta2, n3, t + 0.5 * h, env)
+    for m in range(4):
+        y[m] = n3[m] + g[m]
+    mat4.matvec(e_half, y, eh)
+    mat4.matvec(e_full, s, y)
+    for m in range(4):
+        y[m] += h * eh[m]
+    _rates(seg, t + h, om)
+    _perturbation(y, om, om_dot, f3_at(seg, t + h), l3, k, b, nl, zeta2, n4, t + h, env)
+    for m in range(4):
+        mid = 0.5 * (n2[m] + n3[m])
+        c[0, m] = n1[m]
+        c[1, m] = (4.0 * mid - 3.0 * n1[m] - n4[m]) / h
+        c[2, m] = 2.0 * (n1[m] - 2.0 * mid + n4[m]) / (h * h)
 
 
 @jit

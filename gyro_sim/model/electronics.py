@@ -364,7 +364,7 @@ def calibrate(config: Config, model: str = 'full') -> Readout:
         from gyro_sim.model import loops  # loops builds on this module
 
         return loops.calibrate(config, model)
-    if config.electronics.sense.mode == 'force_rebalance':
+    if config.electronics.sense.rebalanced:
         from gyro_sim.model import loops
 
         return loops.calibrate_rebalanced(config, model)
@@ -385,7 +385,7 @@ def _measured(config: Config, z_beta: complex, z_alpha: complex) -> tuple[comple
 
 def require_open_sense(config: Config, procedure: str) -> None:
     """Refuse ``procedure`` on a part read by force rebalance: it reads open-loop responses."""
-    if config.electronics.sense.mode != 'open_loop':
+    if config.electronics.sense.rebalanced:
         raise ConfigError(f'electronics.sense.mode: {procedure} reads the open-loop sense, not '
                           f'built for {config.electronics.sense.mode!r} (docs/loops.md)')
 

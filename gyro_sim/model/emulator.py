@@ -319,16 +319,9 @@ def _loop_read(part, state, v, z_beta, z_alpha, h, index, sub):
     """:func:`_chain_read`; by force rebalance the rates are the command's, calibrated."""
     _readings(v, z_beta, z_alpha)
     if part[PART.rebalance.start] != 0.0:
-        _command_rates(v.readings, 0, vector(state, STATE.fr_v), vector(part, PART.fr_v0),
-                       vector(part, PART.fr_scale))
+        loops.command_rates(v.readings, 0, vector(state, STATE.fr_v),
+                            vector(part, PART.fr_v0), vector(part, PART.fr_scale))
     _chain_step(v, h, index, sub)
-
-
-@jit(inline=True)
-def _command_rates(u, at, cmd, v0, scale):
-    """Write the rates force rebalance reads, ``scale (v - v0)`` (Om1 of v_c2, Om2 of v_c1)."""
-    u[at] = scale[0] * (cmd[1] - v0[1])
-    u[at + 1] = scale[1] * (cmd[0] - v0[0])
 
 
 @jit(inline=True)
@@ -586,18 +579,14 @@ def _driven_flow(part, state, p, z, b, k0, nl0, tau, h):
     a, a1, a2, t = ap[0], 0.0, 0.0, tau
     if ends > 0:  # the periods in one loop over locals (per period a call cost 5x the step)
         pole, std = vector(part, PART.drive_pole), vector(part, PART.drive_std)
-        noisy = std[0] != 0.0 or std[1] != 0.0
         seed = int(p[noise.P_SEED])
         z = z[:2]
-        z[:] = 0.0
         th = theta
         for i in range(ends):
             end = (done + 1.0 + i) * period
             a1 += (end - t) * a
             a2 += (end - t) * a * a
-            if noisy:
-                rng.normals(seed, rng.DRIVE_LOOP, int(done) + 1 + i, z)
-            a, th = loops.drive_step(a, th, pole, std, z)
+            a, th = loops.drive_period(a, th, pole, std, seed, int(done) + 1 + i, z)
             t = end
         ap[0], ap[1] = a, th
         state[STATE.drive_k.start] = done + ends
@@ -718,7 +707,7 @@ def _window_pickoff(mean, pickoff, seed, counter, z):
 def _rebalance_read(part, v, fr, z_beta, z_alpha, h, index, sub):
     """:func:`_loop_read` of a rebalanced slow part over ``h`` (tau), its views made."""
     _readings(v, z_beta, z_alpha)
-    _command_rates(v.readings, 0, fr.cmd, fr.v0, fr.scale)
+    loops.command_rates(v.readings, 0, fr.cmd, fr.v0, fr.scale)
     _chain_step(v, h / part[PART.w_t.start], index, sub)
 
 
@@ -796,7 +785,7 @@ def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
         loops.rebalance_step(cmd, xi, mean, kp, ki, period)
         at = n * readout_chain.CHANNELS
         _write_readings(u, at, z_beta, z_alpha, readout)
-        _command_rates(u, at, cmd, v0, scale)
+        loops.command_rates(u, at, cmd, v0, scale)
     state[STATE.fr_k.start] = counter
     if driven:
         _turn(state, x, theta)
@@ -867,12 +856,10 @@ def _drive_period(part, state, v, period):
     """Step the drive loop over drive period ``period`` (its noises' counter)."""
     if part[PART.drive.start] == 0.0:
         return
-    std, ap = vector(part, PART.drive_std), vector(state, STATE.drive_ap)
-    z = v.z[:2]
-    z[:] = 0.0
-    if std[0] != 0.0 or std[1] != 0.0:
-        rng.normals(int(v.p[noise.P_SEED]), rng.DRIVE_LOOP, period, z)
-    ap[0], ap[1] = loops.drive_step(ap[0], ap[1], vector(part, PART.drive_pole), std, z)
+    ap = vector(state, STATE.drive_ap)
+    ap[0], ap[1] = loops.drive_period(ap[0], ap[1], vector(part, PART.drive_pole),
+                                      vector(part, PART.drive_std), int(v.p[noise.P_SEED]),
+                                      period, v.z[:2])
 
 
 @jit

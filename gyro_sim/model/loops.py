@@ -39,7 +39,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from gyro_sim.model import coeffs, electronics, setup_cache, slow
+from gyro_sim.model import coeffs, electronics, rng, setup_cache, slow
 from gyro_sim.model.jit import jit
 from gyro_sim.model.params import Config, Electronics
 
@@ -277,7 +277,7 @@ MU_DS2 = coeffs.Coeffs._fields.index('mu_ds2')
 
 def rebalance_enabled(config: Config) -> bool:
     """Whether ``config``'s sense channel runs by force rebalance."""
-    return config.electronics.sense.mode == 'force_rebalance'
+    return config.electronics.sense.rebalanced
 
 
 def command_unit(config: Config) -> np.ndarray:
@@ -433,7 +433,7 @@ def steady_reading(config: Config, readout: electronics.Readout, rate_si=(0.0, 0
     rates, _, quad = readout.read(z_beta, z_alpha)
     rates = rates[0]
     if rebalance_enabled(config):
-        rates = cal.scale * (v[[1, 0]] - cal.v0[[1, 0]])
+        command_rates(rates, 0, v, cal.v0, cal.scale)
     return Steady(rates, quad[0], tilt)
 
 
@@ -489,7 +489,9 @@ def trim(config: Config, readout: electronics.Readout, model: str = 'full') -> n
     if not rebalance_enabled(config):
         return np.array(readout.trim)
     cal = rebalance_calibration(config.reference(), model)
-    return cal.scale * cal.v0[[1, 0]]
+    rates = np.empty(2)
+    command_rates(rates, 0, cal.v0, np.zeros(4), cal.scale)
+    return rates
 
 
 class Rebalance(NamedTuple):
@@ -548,6 +550,18 @@ def rebalance_groups(buf, v, unit):
     buf[MU_DS2] -= v[1] * unit[1]
     buf[K_DS1] -= v[2] * unit[2]
     buf[K_DS2] -= v[3] * unit[3]
+
+
+@jit(inline=True)
+def command_rates(u, at, v, v0, scale):
+    """
+    Write the rates read from the command into ``u[at:at + 2]``.
+
+    ``Om1 = c1 (v_c2 - v0_c2)``, ``Om2 = c2 (v_c1 - v0_c1)``; ``v``, ``v0`` (4,) and ``scale``
+    ``(c1, c2)`` as :class:`Calibration`'s.
+    """
+    u[at] = scale[0] * (v[1] - v0[1])
+    u[at + 1] = scale[1] * (v[0] - v0[0])
 
 
 @jit(inline=True)
@@ -735,6 +749,19 @@ def drive_step(a, theta, pole, std, z):
     """
     return (a + pole[0] * (1.0 + std[0] * z[0] - a),
             theta + pole[1] * (std[1] * z[1] - theta))
+
+
+@jit(inline=True)
+def drive_period(a, theta, pole, std, seed, period, z):
+    """
+    :func:`drive_step` over drive period ``period`` with its normals (``rng.DRIVE_LOOP``).
+
+    ``z`` (2,): scratch; zeros when the loop is noiseless (no draws). Returns ``(A, theta)``.
+    """
+    z[:] = 0.0
+    if std[0] != 0.0 or std[1] != 0.0:
+        rng.normals(seed, rng.DRIVE_LOOP, period, z)
+    return drive_step(a, theta, pole, std, z)
 
 
 @jit(inline=True)

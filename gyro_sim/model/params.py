@@ -328,6 +328,11 @@ class Sense:
     bandwidth_hz: float = 100.0
     feedback_tc: float = 0.0
 
+    @property
+    def rebalanced(self) -> bool:
+        """Whether the sense runs by force rebalance (else open loop)."""
+        return self.mode == 'force_rebalance'
+
 
 @dataclass(frozen=True)
 class Electronics:
@@ -990,7 +995,7 @@ def _electronics(data: dict, drive_hz: float, width_hz: float,
             f'{MAX_NULLING_WIDTHS * width_hz:.4g} Hz, a third of the tilt resonance width '
             f"w_t / (2 pi Q_t) = {width_hz:.4g} Hz: the loop would undamp the rotor's "
             'drive-to-tilt ringing below its own rate (and beyond twice the width go unstable)')
-    if electronics.sense.mode == 'force_rebalance' and electronics.quadrature_nulling.enabled:
+    if electronics.sense.rebalanced and electronics.quadrature_nulling.enabled:
         raise ConfigError('electronics.sense.mode: force_rebalance with '
                           'electronics.quadrature_nulling.enabled: its quadrature command does '
                           "the nulling's job; turn one of them off")

@@ -62,7 +62,7 @@ def run(config: Config, inputs: Inputs, duration: float, sample_rate: float,
                          'vibration.random is one; run it through emulator.Emulator '
                          '(docs/vibration.md section 7)')
     if config.electronics.quadrature_nulling.enabled \
-            or config.electronics.sense.mode != 'open_loop':  # not silently open loop
+            or config.electronics.sense.rebalanced:  # not silently open loop
         raise ValueError('simulate.run carries no electronics loop: run a part with '
                          'quadrature nulling or electronics.sense.mode force_rebalance '
                          'through emulator.Emulator (docs/loops.md)')

@@ -498,38 +498,56 @@ def bounce_terms(x, seg, t, nl, env, om):
     return wb2, zeta2
 
 
+@jit(inline=True)
+def lawson_stages(s, t, h, seg, l3, k, b, nl, zeta2, e_half, e_full, vecs, env, g, carry):
+    """
+    Evaluate the perturbation at Lawson RK4's four stages over ``h`` from ``t``, state ``s``.
+
+    Into ``vecs[0:4]`` (``k1..k4``), ``exp(L0 h) s`` into ``vecs[5]`` (``vecs[6:9]``
+    scratch); with ``carry`` the stages propagate with ``k + g``, ``g`` (4,) a constant
+    forcing (:func:`forcing_fit`).
+    """
+    k1, k2, k3, k4 = vecs[0], vecs[1], vecs[2], vecs[3]
+    es, eh, y, om = vecs[5], vecs[6], vecs[7], vecs[8, :3]
+    om_dot = seg[OM_DOT:OM_DOT + 3]
+    _rates(seg, t, om)
+    _perturbation(s, om, om_dot, f3_at(seg, t), l3, k, b, nl, zeta2, k1, t, env)
+    for m in range(4):
+        y[m] = s[m] + 0.5 * h * (k1[m] + g[m] if carry else k1[m])
+    mat4.matvec(e_half, y, eh)
+    _rates(seg, t + 0.5 * h, om)
+    f3 = f3_at(seg, t + 0.5 * h)
+    _perturbation(eh, om, om_dot, f3, l3, k, b, nl, zeta2, k2, t + 0.5 * h, env)
+    mat4.matvec(e_half, s, eh)
+    for m in range(4):
+        y[m] = eh[m] + 0.5 * h * (k2[m] + g[m] if carry else k2[m])
+    _perturbation(y, om, om_dot, f3, l3, k, b, nl, zeta2, k3, t + 0.5 * h, env)
+    if carry:
+        for m in range(4):
+            eh[m] = k3[m] + g[m]
+        mat4.matvec(e_half, eh, y)
+    else:
+        mat4.matvec(e_half, k3, y)
+    mat4.matvec(e_full, s, es)
+    for m in range(4):
+        y[m] = es[m] + h * y[m]
+    _rates(seg, t + h, om)
+    _perturbation(y, om, om_dot, f3_at(seg, t + h), l3, k, b, nl, zeta2, k4, t + h, env)
+
+
 @jit
 def lawson_steps(x, tau0, h, n_steps, seg, l0, l3, k, b, nl, mu_z, cache, mats, vecs, env):
     """:func:`advance`'s ``n_steps`` equal steps ``h`` from ``tau0`` (its arguments)."""
     e_half, e_full = _exponentials(l0, h, cache, mats)
     k1, k2, k3, k4 = vecs[0], vecs[1], vecs[2], vecs[3]
     s, es, eh, y, om = vecs[4], vecs[5], vecs[6], vecs[7], vecs[8, :3]
-    om_dot = seg[OM_DOT:OM_DOT + 3]
     for i in range(n_steps):
         t = tau0 + i * h
         s[:] = x[:4]
         zeta, zeta_d = x[4], x[5]
         wb2, zeta2 = bounce_terms(x, seg, t, nl, env, om)
-        f3 = f3_at(seg, t)
         # Lawson RK4: s1 = E s + h/6 (E k1 + 2 E_h (k2 + k3) + k4).
-        _perturbation(s, om, om_dot, f3, l3, k, b, nl, zeta2, k1, t, env)
-        for m in range(4):
-            y[m] = s[m] + 0.5 * h * k1[m]
-        mat4.matvec(e_half, y, eh)
-        _rates(seg, t + 0.5 * h, om)
-        f3 = f3_at(seg, t + 0.5 * h)
-        _perturbation(eh, om, om_dot, f3, l3, k, b, nl, zeta2, k2, t + 0.5 * h, env)
-        mat4.matvec(e_half, s, eh)
-        for m in range(4):
-            y[m] = eh[m] + 0.5 * h * k2[m]
-        _perturbation(y, om, om_dot, f3, l3, k, b, nl, zeta2, k3, t + 0.5 * h, env)
-        mat4.matvec(e_half, k3, y)
-        mat4.matvec(e_full, s, es)
-        for m in range(4):
-            y[m] = es[m] + h * y[m]
-        _rates(seg, t + h, om)
-        f3 = f3_at(seg, t + h)
-        _perturbation(y, om, om_dot, f3, l3, k, b, nl, zeta2, k4, t + h, env)
+        lawson_stages(s, t, h, seg, l3, k, b, nl, zeta2, e_half, e_full, vecs, env, y, False)
         mat4.matvec(e_full, k1, y)
         for m in range(4):
             k2[m] += k3[m]
@@ -569,30 +587,9 @@ def forcing_fit(x, t, h, seg, l3, k, b, nl, g, zeta2, e_half, e_full, vecs, env,
     c : (3, 4) float
         Out: the fit's coefficients (per tau^0, tau^1, tau^2).
     """
-    n1, n2, n3, n4 = vecs[0], vecs[1], vecs[2], vecs[3]
-    s, eh, y, om = vecs[4], vecs[5], vecs[6], vecs[8, :3]
-    om_dot = seg[OM_DOT:OM_DOT + 3]
+    n1, n2, n3, n4, s = vecs[0], vecs[1], vecs[2], vecs[3], vecs[4]
     s[:] = x[:4]
-    _rates(seg, t, om)
-    _perturbation(s, om, om_dot, f3_at(seg, t), l3, k, b, nl, zeta2, n1, t, env)
-    for m in range(4):
-        y[m] = s[m] + 0.5 * h * (n1[m] + g[m])
-    mat4.matvec(e_half, y, eh)
-    _rates(seg, t + 0.5 * h, om)
-    f3 = f3_at(seg, t + 0.5 * h)
-    _perturbation(eh, om, om_dot, f3, l3, k, b, nl, zeta2, n2, t + 0.5 * h, env)
-    mat4.matvec(e_half, s, eh)
-    for m in range(4):
-        y[m] = eh[m] + 0.5 * h * (n2[m] + g[m])
-    _perturbation(y, om, om_dot, f3, l3, k, b, nl, zeta2, n3, t + 0.5 * h, env)
-    for m in range(4):
-        y[m] = n3[m] + g[m]
-    mat4.matvec(e_half, y, eh)
-    mat4.matvec(e_full, s, y)
-    for m in range(4):
-        y[m] += h * eh[m]
-    _rates(seg, t + h, om)
-    _perturbation(y, om, om_dot, f3_at(seg, t + h), l3, k, b, nl, zeta2, n4, t + h, env)
+    lawson_stages(s, t, h, seg, l3, k, b, nl, zeta2, e_half, e_full, vecs, env, g, True)
     for m in range(4):
         mid = 0.5 * (n2[m] + n3[m])
         c[0, m] = n1[m]

@@ -415,8 +415,9 @@ def vibration_cost() -> list[Row]:
                        f'{NOISE_PAIRS} pairs)', ratio, 'x', 2.0, higher_is_better=False)]
 
 
-#: The loops rows' runs per part (the best counts) and their drive loop's noises.
-LOOP_RUNS = 5
+#: The loops rows' rounds (one run of each part a round; the best counts) and their drive
+#: loop's noises.
+LOOP_RUNS = 8
 DRIVE_NOISE = {'amplitude_noise': 1e-4, 'phase_noise': 1e-5}
 
 
@@ -434,7 +435,9 @@ def loops_cost() -> list[Row]:
     The shipped closed-loop parts without their noise, filter and LSB: nulling
     (``closed_loop``), force rebalance (``rebalanced``), the fabricated part's drive loop
     moving (its noises, ``DRIVE_NOISE``), and every loop on (force rebalance, whose quadrature
-    command nulls, and the moving drive). Target: all loops at least 100x real time.
+    command nulls, and the moving drive). Target: all loops at least 100x real time. The
+    parts run in rounds, one run of each a round, so that each one's cost against the open
+    loop's is taken at one speed of the host (which moves by 2-3x within minutes).
     """
     t, w, f = _input_samples(NOISE_INPUTS / INPUT_RATE)
 
@@ -446,16 +449,19 @@ def loops_cost() -> list[Row]:
              'force rebalance (rebalanced)': quiet('rebalanced'),
              'drive loop, noisy (fabricated)': _moving_drive(quiet('fabricated')),
              'all loops: rebalance and a noisy drive': _moving_drive(quiet('rebalanced'))}
-    factors = {}
-    for name, config in parts.items():
+    for config in parts.values():
         _cpu_per_input(config, t, w, f)  # compiled, set up
-        factors[name] = 1 / (INPUT_RATE * min(_cpu_per_input(config, t, w, f)
-                                              for _ in range(LOOP_RUNS)))
+    costs = np.array([[_cpu_per_input(config, t, w, f) for config in parts.values()]
+                      for _ in range(LOOP_RUNS)])
+    best = costs.min(axis=0)
+    relative = np.median(costs / costs[:, :1], axis=0)
     section = 'electronics loops (issue 26), slow model, 1 kHz input'
-    *each, (last, everything) = factors.items()
-    return [Row(section, f'{name}: real-time factor', f'{value:.3g} x', '',
-                f'best of {LOOP_RUNS}') for name, value in each] + [
-        target_row(section, f'{last}: real-time factor', everything, 'x', 100.0)]
+    rows = [Row(section, f'{name}: real-time factor', f'{1 / (INPUT_RATE * cost):.3g} x', '',
+                f"best of {LOOP_RUNS}; cost {ratio:.2f}x the open loop's (median of rounds)")
+            for name, cost, ratio in zip(list(parts)[:-1], best[:-1], relative[:-1])]
+    last = list(parts)[-1]
+    return rows + [target_row(section, f'{last}: real-time factor (cost {relative[-1]:.2f}x '
+                              "the open loop's)", 1 / (INPUT_RATE * best[-1]), 'x', 100.0)]
 
 
 def rows() -> list[Row]:

@@ -64,7 +64,7 @@ def gain_lines(config: Config) -> list[str]:
         g = (full.g1, full.g2)[k]
         lines.append(f'{axis:<16}{_gain_cells(g, None)}{_gain_cells(first[k], g)}'
                      f'{_gain_cells(floquet[k], g)}')
-    if loops.rebalance_enabled(config):
+    if config.electronics.sense.rebalanced:
         cal = loops.rebalance_calibration(config.reference())
         closed_forms = loops.command_rate(config.reference())
         lines += ['', 'force rebalance (the rate read from the in-phase command; these gains are',

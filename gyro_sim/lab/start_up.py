@@ -109,7 +109,7 @@ def start_up(config: Config, options: Options, model: str = 'full') -> StartUp:
     unlocked = np.flatnonzero(readings.faults.astype(int) & DRIVE_UNLOCKED)
     nan = np.full(2, math.nan)
     slope, curvature, leak, closed = nan, nan, nan, nan
-    if not loops.rebalance_enabled(config):  # force rebalance: no steady reading
+    if not config.electronics.sense.rebalanced:  # force rebalance: no steady reading
         slope, curvature = loops.reading_per_amplitude(config)
         leak = loops.nulling_leak(config) if w_c else np.zeros(2)
         if not w_c:  # with nulling: its plant moves with A, no closed form (measured only)

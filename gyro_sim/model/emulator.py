@@ -1071,7 +1071,7 @@ class Emulator:
         self._nulling = loops.nulling(config.mechanics(), self.gains, self._slow.flow.l0
                                       if model == 'slow' else None) \
             if loops.enabled(config) else None
-        self._rebalance = loops.rebalance(config) if loops.rebalance_enabled(config) else None
+        self._rebalance = loops.rebalance(config) if config.electronics.sense.rebalanced else None
         # locked and noiseless the drive is the prescribed one: the slow model keeps its step
         self._drive = loops.drive(config, self._slow.flow.l0 if model == 'slow' else None) \
             if loops.drive_enabled(config) and (

@@ -326,7 +326,7 @@ def closed_forms(config: Config) -> dict[str, Any]:
 
     if loops.enabled(config):
         return loops.closed_forms(config)
-    if loops.rebalance_enabled(config):
+    if config.electronics.sense.rebalanced:
         return loops.rebalance_closed_forms(config)
     g0 = perfect_gains(config)
     gains = pickoff_mixing(config, mechanical_gain_matrix(config))

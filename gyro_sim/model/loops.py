@@ -275,11 +275,6 @@ MU_DS1 = coeffs.Coeffs._fields.index('mu_ds1')
 MU_DS2 = coeffs.Coeffs._fields.index('mu_ds2')
 
 
-def rebalance_enabled(config: Config) -> bool:
-    """Whether ``config``'s sense channel runs by force rebalance."""
-    return config.electronics.sense.rebalanced
-
-
 def command_unit(config: Config) -> np.ndarray:
     """
     Return the groups (4,) one unit of each command adds to ``mu_ds1, mu_ds2, k_ds1, k_ds2``.
@@ -420,7 +415,7 @@ def steady_reading(config: Config, readout: electronics.Readout, rate_si=(0.0, 0
     tolerance read 0, as :func:`electronics.zero_rate_response`'s.
     """
     rate = np.asarray(rate_si, dtype=float)
-    if rebalance_enabled(config):
+    if config.electronics.sense.rebalanced:
         cal = rebalance_calibration(config.reference(), model)
         guess = np.array(cal.v0)
         guess[[1, 0]] += rate[:2] / cal.scale  # the command that rate needs, to first order
@@ -432,7 +427,7 @@ def steady_reading(config: Config, readout: electronics.Readout, rate_si=(0.0, 0
     z_beta, z_alpha = (z if abs(z) > electronics.SHOOTING_TOL else 0j for z in (z_beta, z_alpha))
     rates, _, quad = readout.read(z_beta, z_alpha)
     rates = rates[0]
-    if rebalance_enabled(config):
+    if config.electronics.sense.rebalanced:
         command_rates(rates, 0, v, cal.v0, cal.scale)
     return Steady(rates, quad[0], tilt)
 
@@ -486,7 +481,7 @@ def sensitivity(config: Config, readout: electronics.Readout, model: str = 'full
 
 def trim(config: Config, readout: electronics.Readout, model: str = 'full') -> np.ndarray:
     """Return the zero-rate readings (2,) rad/s the factory trims: by force rebalance, ``v0``'s."""
-    if not rebalance_enabled(config):
+    if not config.electronics.sense.rebalanced:
         return np.array(readout.trim)
     cal = rebalance_calibration(config.reference(), model)
     rates = np.empty(2)

@@ -123,9 +123,7 @@ def coefficients(config: Config) -> Coefficients:
     ``T0``. Read through the part's readout (pickoff, phase error, compensation). By force
     rebalance, :func:`rebalanced_coefficients`.
     """
-    from gyro_sim.model import loops  # loops builds on the modules this one does
-
-    if loops.rebalance_enabled(config):
+    if config.electronics.sense.rebalanced:
         return rebalanced_coefficients(config)
     ref = config.reference()
     readout = electronics.calibrate(ref)

@@ -46,7 +46,7 @@ from gyro_sim.model import (
 )
 from gyro_sim.model.inputs import fill_segment, SEGMENT_SIZE, TAU0
 from gyro_sim.model.jit import jit
-from gyro_sim.model.layout import layout, vector, view
+from gyro_sim.model.layout import borrowed, layout, vector, view
 from gyro_sim.model.params import Config
 from gyro_sim.model.simulate import MODELS
 
@@ -890,6 +890,9 @@ def _slow_inputs(part, state, chain, inputs, out):
         The index of the first row whose time does not follow the last one's (nothing of it
         or after it ran), or ``n``.
     """
+    # views without an owner: nothing for numba to count in the loops (layout.borrowed)
+    part, state, chain = borrowed(part), borrowed(state), borrowed(chain)
+    inputs, out = borrowed(inputs), borrowed(out)
     v = _run_views(part, state, chain)
     s = _slow_views(part, state)
     x = v.x
@@ -985,6 +988,9 @@ def _fast_inputs(part, state, chain, inputs, out):
     Each input: its interval (:func:`_demodulated_interval`), the bias processes, the
     reading of the last whole drive period's amplitudes and the tilts at the input.
     """
+    # views without an owner: nothing for numba to count in the loops (layout.borrowed)
+    part, state, chain = borrowed(part), borrowed(state), borrowed(chain)
+    inputs, out = borrowed(inputs), borrowed(out)
     v = _run_views(part, state, chain)
     x = v.x
     for i in range(inputs.shape[0]):

@@ -54,6 +54,19 @@ def shaped(a, shape):
     return a.reshape(shape)
 
 
+def borrowed(a):
+    """
+    Return ``a`` for a kernel's use while its caller holds it: compiled, without an owner.
+
+    Numba counts a reference to an array's owner each time a compiled function takes or
+    passes on a view of it (an atomic add on the owner, inside hot loops: the slow kernels
+    spent up to 40 % of their time there). A view without an owner has nothing to count.
+    Only for a kernel's own arguments, which the Python caller keeps alive during the call;
+    no view of them may outlive it (the kernels return numbers).
+    """
+    return a
+
+
 if numba is not None:
     from numba.core import cgutils, types
     from numba.core.imputils import impl_ret_borrowed
@@ -84,6 +97,29 @@ if numba is not None:
             return impl_ret_borrowed(context, builder, result, out._getvalue())
 
         return result(a, shape), codegen
+
+    @intrinsic
+    def _borrowed(typingctx, a):
+        """:func:`borrowed` in numba: ``a``'s data, shape and strides, no owner, no parent."""
+        if not isinstance(a, types.Array):
+            return None
+
+        def codegen(context, builder, sig, args):
+            source = make_array(a)(context, builder, args[0])
+            out = make_array(a)(context, builder)
+            null = cgutils.get_null_value(out.meminfo.type)
+            populate_array(out, data=source.data,
+                           shape=cgutils.unpack_tuple(builder, source.shape),
+                           strides=cgutils.unpack_tuple(builder, source.strides),
+                           itemsize=source.itemsize, meminfo=null,
+                           parent=cgutils.get_null_value(out.parent.type))
+            return out._getvalue()
+
+        return a(a), codegen
+
+    @overload(borrowed)
+    def _borrowed_overload(a):
+        return lambda a: _borrowed(a)
 
     @overload(shaped)  # not inline='always': numba's inlining of it lost a store in a kernel
     def _shaped_overload(a, shape):

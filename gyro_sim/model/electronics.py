@@ -55,9 +55,9 @@ def demodulate(theta: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 @jit
-def project(z, g):
-    """Amplitude ``z`` in the frame of gain ``g``: ``z conj(g) / |g|``, in-phase + i quadrature."""
-    return z * g.conjugate() / abs(g)
+def project(z, g, norm):
+    """Amplitude ``z`` in the frame of gain ``g``: ``z conj(g) / |g|`` (``norm``: ``|g|``)."""
+    return z * g.conjugate() / norm
 
 
 class ReadoutCoeffs(NamedTuple):
@@ -86,6 +86,7 @@ class ReadoutCoeffs(NamedTuple):
             out[index], out[index + 1] = value.real, value.imag
         out[R_COMPENSATE] = float(self.compensate)
         out[R_TRIM], out[R_TRIM + 1] = self.trim1, self.trim2
+        out[R_NORM], out[R_NORM + 1] = abs(self.g1), abs(self.g2)  # hypot, as compiled
         return out
 
 
@@ -99,7 +100,8 @@ R_G2 = 6
 R_COMPENSATE = 8
 R_INV = 9          # inv11, inv12, inv21, inv22
 R_TRIM = 17        # trim1, trim2
-R_SIZE = 19
+R_NORM = 19        # |g1|, |g2|: read once per part, not per reading
+R_SIZE = 21
 
 
 @jit
@@ -129,14 +131,14 @@ def read(z_beta, z_alpha, r):
     reference = _complex(r, R_REFERENCE)
     if reference != 1.0:
         z1, z2 = z1 * reference, z2 * reference
-    g1, g2 = _complex(r, R_G1), _complex(r, R_G2)
-    p1 = project(z1, g1)
-    p2 = project(z2, g2)
+    n1, n2 = r[R_NORM], r[R_NORM + 1]
+    p1 = project(z1, _complex(r, R_G1), n1)
+    p2 = project(z2, _complex(r, R_G2), n2)
     if r[R_COMPENSATE] != 0.0:
         r1 = (_complex(r, R_INV) * z1 + _complex(r, R_INV + 2) * z2).real
         r2 = (_complex(r, R_INV + 4) * z1 + _complex(r, R_INV + 6) * z2).real
     else:
-        r1, r2 = p1.real / abs(g1), p2.real / abs(g2)
+        r1, r2 = p1.real / n1, p2.real / n2
     return r1 - r[R_TRIM], r2 - r[R_TRIM + 1], p1, p2
 
 

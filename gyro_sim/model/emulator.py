@@ -734,6 +734,7 @@ def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
         b, k, nl, theta, a = _driven_flow(part, state, p, z, s.b, s.k, s.nl, tau, h)
     rot = complex(math.cos(theta), -math.sin(theta))  # loops.rotate: the reference's frame
     wb2, zeta2 = slow.bounce_terms(x, seg, tau, nl, s.env, s.vecs[8, :3])
+    bounce = slow.bounce_transition(period, wb2, mu_z)  # every period's
     g = f[3]
     for r in range(4):
         g[r] = a * (g_t[r, 0] * cmd[0] + g_t[r, 1] * cmd[1] + g_t[r, 2] * cmd[2]
@@ -769,7 +770,7 @@ def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
             y[r] = acc
         x[0], x[1], x[2], x[3] = y[0], y[1], y[2], y[3]
         t = tau + n * period
-        x[4], x[5] = slow._bounce_step(x[4], x[5], t, t + period, seg, wb2, mu_z)
+        x[4], x[5] = slow.bounce_step_by(x[4], x[5], t, period, seg, wb2, mu_z, bounce)
         if brownian:
             noise.slow_brownian(x, chol, period, p, wb2_noise, mu_z, index, j + n, z)
         if envelope:

@@ -405,13 +405,20 @@ def bounce_transition(h, wb2, mu_z):
 @jit
 def _bounce_step(zeta, zeta_d, tau0, tau1, seg, wb2, mu_z):
     """Exact step of ``zeta'' + mu_z zeta' + wb2 zeta = -f3(tau)`` with f3 linear in tau."""
+    dt = tau1 - tau0
+    return bounce_step_by(zeta, zeta_d, tau0, dt, seg, wb2, mu_z,
+                          bounce_transition(dt, wb2, mu_z))
+
+
+@jit(inline=True)
+def bounce_step_by(zeta, zeta_d, tau0, dt, seg, wb2, mu_z, transition):
+    """:func:`_bounce_step` over ``dt`` from ``tau0``, its :func:`bounce_transition` given."""
     f0 = f3_at(seg, tau0)
     f1 = seg[F3_DOT]
     p1 = -f1 / wb2
     p0 = (-f0 - mu_z * p1) / wb2
     u, v = zeta - p0, zeta_d - p1  # homogeneous part at tau0
-    dt = tau1 - tau0
-    e, c_plus, c_minus, sn, wd = bounce_transition(dt, wb2, mu_z)
+    e, c_plus, c_minus, sn, wd = transition
     u1 = e * (u * c_plus + v / wd * sn)
     v1 = e * (v * c_minus - u * wb2 / wd * sn)
     return u1 + p0 + p1 * dt, v1 + p1

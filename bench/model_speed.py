@@ -338,12 +338,17 @@ NOISE_INPUTS = 1000
 
 
 def _cpu_per_input(config, t, w, f) -> float:
-    """CPU seconds per ``Emulator.update`` of a fresh emulator of ``config`` over the samples."""
+    """
+    CPU seconds per ``Emulator.update`` of a fresh emulator of ``config`` over the samples.
+
+    The calling thread's CPU: the process's would count OpenBLAS's workers, which spin for a
+    while after the set-up's linear algebra (the loops rows read 2x slow with them).
+    """
     emulator = Emulator(config, 'slow')
-    start = time.process_time()
+    start = time.thread_time()
     for sample in zip(t, w, f):
         emulator.update(*sample)
-    return (time.process_time() - start) / len(t)
+    return (time.thread_time() - start) / len(t)
 
 
 def _paired_cost(base: Config, other: Config) -> tuple[float, float, float]:

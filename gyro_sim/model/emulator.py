@@ -216,8 +216,8 @@ class Run(NamedTuple):
     """
     A kernel call's views of the part, the run's state and the chain, made once per call.
 
-    Making a view costs about 20 ns (numba counts its references), as much as the
-    arithmetic of a reading: the per-input steps take these, not the buffers.
+    A view's offsets and shape are arithmetic, as much as a reading's: the per-input steps
+    take these, not the buffers.
     """
 
     c: coeffs.Coeffs          # the part's dimensionless groups
@@ -760,7 +760,8 @@ def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
     pickoff, seed = part[PART.fr_pickoff.start], int(p[noise.P_SEED])
     y, wb2_noise, counter = s.vecs[7], nl[slow.NL_WB2], int(state[STATE.fr_k.start])
     u, readout, v0, scale = fr.readings, v.readout, fr.v0, fr.scale
-    # the loop over locals: a view taken from a tuple inside it costs a reference count
+    # the loop over locals: the views taken from the tuple and the counter kept in the state
+    # inside it (_rebalance_window's) cost 130 ns a period more, measured
     for n in range(m):
         z_alpha0, z_beta0 = complex(x[0], x[1]) * rot, complex(x[2], x[3]) * rot
         for r in range(4):

@@ -112,6 +112,8 @@ PART = layout(
     ('fr_e', (4, 4)),       # slow: exp(L0 T) over a drive period T (loops.period_maps)
     ('fr_p', (4, 4)),       # slow: the command's forcing over T, per unit command
     ('fr_psi', (3, 4, 4)),  # slow: the forcing's over T per c_k r^k (k = 0, 1, 2)
+    ('fr_chol', (4, 4)),    # slow: the Brownian increment's factor over T
+    ('fr_envelope_chol', (4, 4)),  # slow: the random vibration's envelope increment's over T
     ('drive', ()),          # 1: the drive loop on (loops.Drive; full, cubic)
     ('drive_pole', (2,)),   # its amplitude's and phase's w T per drive period
     ('drive_std', (2,)),    # their noises per period (relative, rad)
@@ -751,12 +753,7 @@ def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
         f[0, r], f[1, r], f[2, r] = f0, f1, f2
     brownian = p[noise.P_BROWNIAN] != 0.0
     envelope = p[noise.P_ENVELOPE] != 0.0
-    chol, envelope_chol = s.noise_mats[2], s.envelope_mats[2]
-    if brownian:
-        chol = noise.brownian_factor(e_t, period, p, s.diffusion, s.stationary, s.noise_mats)
-    if envelope:
-        envelope_chol = noise.envelope_factor(e_t, period, p, s.envelope,
-                                              s.envelope_stationary, s.envelope_mats)
+    chol, envelope_chol = view(part, PART.fr_chol), view(part, PART.fr_envelope_chol)
     pickoff, seed = part[PART.fr_pickoff.start], int(p[noise.P_SEED])
     y, wb2_noise, counter = s.vecs[7], nl[slow.NL_WB2], int(state[STATE.fr_k.start])
     u, readout, v0, scale = fr.readings, v.readout, fr.v0, fr.scale
@@ -1203,7 +1200,18 @@ class Emulator:
             fields['fr_block'] = min(FR_BLOCK, max(1, whole))
             fields['fr_e'], fields['fr_p'], fields['fr_psi'] = loops.period_maps(
                 self._slow.flow.l0, fields['fr_g'], period)
+            fields['fr_chol'], fields['fr_envelope_chol'] = self._period_factors(
+                fields['fr_e'], period)
         return fields
+
+    def _period_factors(self, e: np.ndarray, period: float) -> tuple:
+        """Return the Brownian and envelope increments' factors over a drive period (tau)."""
+        buf, n = self._noise.buf, self._noise.flicker_sigma.size
+        p, diffusion, stationary, _, _ = noise.noise_views(buf, n)
+        envelope, envelope_stationary = noise.envelope_views(buf, n)
+        mats = np.zeros((3, 4, 4))
+        chol = noise.brownian_factor(e, period, p, diffusion, stationary, mats).copy()
+        return chol, noise.envelope_factor(e, period, p, envelope, envelope_stationary, mats)
 
     def nulling(self) -> dict[str, float]:
         """Return the nulling's diagnostics: ``u`` and whether it settled (empty: off)."""

@@ -59,10 +59,10 @@ def borrowed(a):
     Return ``a`` for a kernel's use while its caller holds it: compiled, without an owner.
 
     Numba counts a reference to an array's owner each time a compiled function takes or
-    passes on a view of it (an atomic add on the owner, inside hot loops: the slow kernels
-    spent up to 40 % of their time there). A view without an owner has nothing to count.
-    Only for a kernel's own arguments, which the Python caller keeps alive during the call;
-    no view of them may outlive it (the kernels return numbers).
+    passes on a view of it, an atomic add, in the hot loops too (docs/performance.md, "Views
+    without an owner"); a view without an owner has nothing to count. Only for a kernel's
+    own arguments, which the Python caller keeps alive during the call; no view of them may
+    outlive it (the kernels return numbers).
     """
     return a
 

@@ -46,7 +46,7 @@ from gyro_sim.model import (
 )
 from gyro_sim.model.inputs import fill_segment, SEGMENT_SIZE, TAU0
 from gyro_sim.model.jit import jit
-from gyro_sim.model.layout import borrowed, layout, vector, view
+from gyro_sim.model.layout import borrowed, layout, shaped, vector, view
 from gyro_sim.model.params import Config
 from gyro_sim.model.simulate import MODELS
 
@@ -68,6 +68,11 @@ FAULT = 12        # the fault code (FAULTS)
 MODEL_IN_PHASE = 13    # in-phase 1, 2 (rad) of the model's amplitudes, before the readout
 MODEL_QUADRATURE = 15  # quadrature 1, 2 (rad), likewise
 READING_SIZE = 17
+#: The Reading's arrays as slices of its buffer, in the Reading's order (made once: a slice
+#: built per call costs as much as a tenth of the view it takes)
+_READING = (slice(RATE, IN_PHASE), slice(IN_PHASE, QUADRATURE), slice(QUADRATURE, TILT),
+            slice(TILT, TRUE_RATE), slice(TRUE_RATE, FAULT),
+            slice(MODEL_IN_PHASE, MODEL_QUADRATURE), slice(MODEL_QUADRATURE, READING_SIZE))
 
 #: The part at its temperature, what the kernels read of it; the packed noise model
 #: (:func:`noise.noise_views`) follows these fields in the same buffer, then the environment
@@ -880,8 +885,8 @@ def _slow_inputs(part, state, chain, inputs, out):
         The readout chain's buffer (:func:`readout_chain.chain_views`), updated in place.
     inputs : (n, INPUT_SIZE) float
         Input rows (``IN_T``, ``IN_W``, ``IN_F``), SI.
-    out : (n, READING_SIZE) float
-        The readings, row by row.
+    out : (n * READING_SIZE,) float
+        The readings, row after row (flat: a reading's own buffer is one row).
 
     Returns
     -------
@@ -891,7 +896,8 @@ def _slow_inputs(part, state, chain, inputs, out):
     """
     # views without an owner: nothing for numba to count in the loops (layout.borrowed)
     part, state, chain = borrowed(part), borrowed(state), borrowed(chain)
-    inputs, out = borrowed(inputs), borrowed(out)
+    inputs = borrowed(inputs)
+    out = shaped(borrowed(out), (inputs.shape[0], READING_SIZE))
     v = _run_views(part, state, chain)
     s = _slow_views(part, state)
     x = v.x
@@ -989,7 +995,8 @@ def _fast_inputs(part, state, chain, inputs, out):
     """
     # views without an owner: nothing for numba to count in the loops (layout.borrowed)
     part, state, chain = borrowed(part), borrowed(state), borrowed(chain)
-    inputs, out = borrowed(inputs), borrowed(out)
+    inputs = borrowed(inputs)
+    out = shaped(borrowed(out), (inputs.shape[0], READING_SIZE))
     v = _run_views(part, state, chain)
     x = v.x
     for i in range(inputs.shape[0]):
@@ -1342,19 +1349,19 @@ class Emulator:
         rows[0, IN_T] = t
         self._row_w[...] = w
         self._row_f[...] = f
-        values = np.empty((1, READING_SIZE))
+        values = np.empty(READING_SIZE)
         if temperature_c is None and self._started and t < self._covered_until:
             # most calls: the kernel alone
             if not self._kernel(self._packed, self._state, self._chain.buf, rows, values):
                 self._refuse(rows, 0)
         else:
             self._feed(rows, values, temperature_c)
-        v = values[0]
+        rate, in_phase, quadrature, tilt, true_rate, model_in_phase, model_quadrature = _READING
         # the named tuple made as its own __new__ makes it, without that Python-level call
         return tuple.__new__(Reading, (
-            t, v[RATE:IN_PHASE], v[IN_PHASE:QUADRATURE], v[QUADRATURE:TILT], v[TILT:TRUE_RATE],
-            v[TRUE_RATE:FAULT], FAULTS[int(v[FAULT])], v[MODEL_IN_PHASE:MODEL_QUADRATURE],
-            v[MODEL_QUADRATURE:READING_SIZE]))
+            t, values[rate], values[in_phase], values[quadrature], values[tilt],
+            values[true_rate], FAULTS[int(values[FAULT])], values[model_in_phase],
+            values[model_quadrature]))
 
     def run(self, t: np.ndarray, w: np.ndarray, f: np.ndarray) -> Readings:
         """
@@ -1368,9 +1375,10 @@ class Emulator:
         rows[:, IN_T] = t
         rows[:, IN_W:IN_W + 3] = np.asarray(w, dtype=float).reshape(len(t), 3)
         rows[:, IN_F:IN_F + 3] = np.asarray(f, dtype=float).reshape(len(t), 3)
-        values = np.empty((len(t), READING_SIZE))
+        flat = np.empty(len(t) * READING_SIZE)
         if len(t):
-            self._feed(rows, values, None)
+            self._feed(rows, flat, None)
+        values = flat.reshape(len(t), READING_SIZE)
         return Readings(t=t.copy(), rate=values[:, RATE:IN_PHASE],
                         in_phase=values[:, IN_PHASE:QUADRATURE],
                         quadrature=values[:, QUADRATURE:TILT], tilt=values[:, TILT:TRUE_RATE],
@@ -1380,7 +1388,7 @@ class Emulator:
                         model_quadrature=values[:, MODEL_QUADRATURE:READING_SIZE])
 
     def _feed(self, rows: np.ndarray, values: np.ndarray, temperature_c: float | None) -> None:
-        """Run the model's kernel over input ``rows`` into ``values``; then the temperature."""
+        """Run the model's kernel over ``rows`` into ``values`` (flat); then the temperature."""
         moved = temperature_c is not None \
             and abs(temperature_c - self.temperature_c) >= TEMPERATURE_QUANTUM
         if not self._started:
@@ -1412,7 +1420,7 @@ class Emulator:
             stop = max(done + 1, int(np.searchsorted(rows[:, IN_T], t_a + span, side='right')))
             self._cover(t_a, float(np.max(rows[done:stop, IN_T])))
             n = self._kernel(self._packed, state, self._chain.buf, rows[done:stop],
-                             values[done:stop])
+                             values[done * READING_SIZE:stop * READING_SIZE])
             done += n
             if done < stop:
                 break

@@ -148,3 +148,25 @@ def test_a_copy_runs_on_exactly_as_the_original(model):
     ran = original.run(*inputs).rate
     assert np.all(np.isfinite(ran[-1]))
     assert np.array_equal(ran, updated)
+
+
+def test_a_temperature_within_the_quantum_leaves_the_part_as_it_is():
+    # the node passes its temperature with every input: below TEMPERATURE_QUANTUM from the
+    # part's it changes nothing (the readings of no temperature, bit for bit); at it the
+    # part is re-derived there
+    config = load_config('fabricated')
+    t, w, f, _ = _history(0.05)
+    start = config.temperature.initial_c
+    near = start + 0.9 * emulator.TEMPERATURE_QUANTUM
+    plain, given, moved = (emulator.Emulator(config) for _ in range(3))
+    rates = {name: [] for name in ('plain', 'given', 'moved')}
+    for k, sample in enumerate(zip(t, w, f)):
+        rates['plain'].append(plain.update(*sample).rate)
+        rates['given'].append(given.update(*sample, temperature_c=near).rate)
+        hot = near if k < 20 else start + emulator.TEMPERATURE_QUANTUM
+        rates['moved'].append(moved.update(*sample, temperature_c=hot).rate)
+    assert np.array_equal(rates['plain'], rates['given'])
+    assert given.temperature_c == start
+    assert moved.temperature_c == start + emulator.TEMPERATURE_QUANTUM
+    assert np.array_equal(rates['moved'][:21], rates['plain'][:21])
+    assert not np.array_equal(rates['moved'][21:], rates['plain'][21:])

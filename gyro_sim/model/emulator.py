@@ -1350,8 +1350,10 @@ class Emulator:
         self._row_w[...] = w
         self._row_f[...] = f
         values = np.empty(READING_SIZE)
-        if temperature_c is None and self._started and t < self._covered_until:
-            # most calls: the kernel alone
+        if self._started and t < self._covered_until and (
+                temperature_c is None
+                or abs(temperature_c - self.temperature_c) < TEMPERATURE_QUANTUM):
+            # most calls, the node's too (its temperature rarely moves): the kernel alone
             if not self._kernel(self._packed, self._state, self._chain.buf, rows, values):
                 self._refuse(rows, 0)
         else:

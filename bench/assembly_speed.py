@@ -4,7 +4,8 @@ Assembly rows: a board of two parts against two single-part processors, CPU per 
 The board (:class:`gyro_sim.ros.board.Board`, ``config/board3.yaml``) runs one Processor per
 part and pairs their outputs; its cost over the same two parts run alone is the pairing, the
 board's ``gyro/imu`` and its covariance. Measured at 1 kHz (1 s of a turning, vibrating
-input) in one process, as CPU time (``time.process_time``), in ``PAIRS`` pairs of runs: the
+input) in one process, as the calling thread's CPU time (``time.thread_time``), in ``PAIRS`` pairs
+of runs: the
 board, then the two parts alone, back to back; the ratio is the median of the pairs' (a
 shared host's speed drifts within a minute, a pair sees one speed). Two paths: the node's
 (one CDR input at a time, :meth:`Board.process`, outputs as CDR) and the offline one
@@ -40,9 +41,10 @@ def _inputs() -> tuple[np.ndarray, np.ndarray, np.ndarray, list[bytes]]:
 
 
 def _cpu(run) -> float:
-    start = time.process_time()
+    """CPU seconds of ``run()`` on this thread (not OpenBLAS's workers spinning after a set-up)."""
+    start = time.thread_time()
     run()
-    return time.process_time() - start
+    return time.thread_time() - start
 
 
 def rows() -> list[Row]:

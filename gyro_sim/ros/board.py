@@ -224,10 +224,15 @@ class Board:
         if not self._cdr:
             return BoardStep(None, first.t_ns, first.gap_s, readings, None, first.jump_s)
         each = [s.published_samples for s in steps]
-        rows = pair_by_stamp([np.array([sample.t_ns for sample in samples], dtype=np.int64)
-                              for samples in each])
-        paired = tuple(self._sample([samples[i] for samples, i in zip(each, row)])
-                       for row in zip(*(r.tolist() for r in rows)))
+        stamps = [[sample.t_ns for sample in samples] for samples in each]
+        if all(other == stamps[0] for other in stamps[1:]):
+            # every part kept the same samples (the usual case): pair_by_stamp's pairs, each
+            # sample with itself, without its arrays (about 100 us an input)
+            paired = tuple(self._sample(list(group)) for group in zip(*each))
+        else:
+            rows = pair_by_stamp([np.array(s, dtype=np.int64) for s in stamps])
+            paired = tuple(self._sample([samples[i] for samples, i in zip(each, row)])
+                           for row in zip(*(r.tolist() for r in rows)))
         if first.samples or first.outputs is None:  # the output stage, or decimated
             return BoardStep(None, first.t_ns, first.gap_s, readings, None, first.jump_s, paired)
         outputs = paired[0].outputs if paired else None

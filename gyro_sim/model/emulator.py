@@ -68,8 +68,8 @@ FAULT = 12        # the fault code (FAULTS)
 MODEL_IN_PHASE = 13    # in-phase 1, 2 (rad) of the model's amplitudes, before the readout
 MODEL_QUADRATURE = 15  # quadrature 1, 2 (rad), likewise
 READING_SIZE = 17
-#: The Reading's arrays as slices of its buffer, in the Reading's order (made once: a slice
-#: built per call costs as much as a tenth of the view it takes)
+#: The arrays of a Reading (and the columns of Readings) as slices of a reading's buffer, in
+#: their order (made once: a slice built per call costs a tenth of the view it takes)
 _READING = (slice(RATE, IN_PHASE), slice(IN_PHASE, QUADRATURE), slice(QUADRATURE, TILT),
             slice(TILT, TRUE_RATE), slice(TRUE_RATE, FAULT),
             slice(MODEL_IN_PHASE, MODEL_QUADRATURE), slice(MODEL_QUADRATURE, READING_SIZE))
@@ -1381,13 +1381,11 @@ class Emulator:
         if len(t):
             self._feed(rows, flat, None)
         values = flat.reshape(len(t), READING_SIZE)
-        return Readings(t=t.copy(), rate=values[:, RATE:IN_PHASE],
-                        in_phase=values[:, IN_PHASE:QUADRATURE],
-                        quadrature=values[:, QUADRATURE:TILT], tilt=values[:, TILT:TRUE_RATE],
-                        true_rate=values[:, TRUE_RATE:FAULT],
-                        faults=values[:, FAULT].astype(np.int8),
-                        model_in_phase=values[:, MODEL_IN_PHASE:MODEL_QUADRATURE],
-                        model_quadrature=values[:, MODEL_QUADRATURE:READING_SIZE])
+        rate, in_phase, quadrature, tilt, true_rate, model_in_phase, model_quadrature = (
+            values[:, field] for field in _READING)
+        return Readings(t=t.copy(), rate=rate, in_phase=in_phase, quadrature=quadrature,
+                        tilt=tilt, true_rate=true_rate, faults=values[:, FAULT].astype(np.int8),
+                        model_in_phase=model_in_phase, model_quadrature=model_quadrature)
 
     def _feed(self, rows: np.ndarray, values: np.ndarray, temperature_c: float | None) -> None:
         """Run the model's kernel over ``rows`` into ``values`` (flat); then the temperature."""

@@ -1351,8 +1351,7 @@ class Emulator:
         self._row_f[...] = f
         values = np.empty(READING_SIZE)
         if self._started and t < self._covered_until and (
-                temperature_c is None
-                or abs(temperature_c - self.temperature_c) < TEMPERATURE_QUANTUM):
+                temperature_c is None or not self._moves(temperature_c)):
             # most calls, the node's too (its temperature rarely moves): the kernel alone
             if not self._kernel(self._packed, self._state, self._chain.buf, rows, values):
                 self._refuse(rows, 0)
@@ -1389,8 +1388,7 @@ class Emulator:
 
     def _feed(self, rows: np.ndarray, values: np.ndarray, temperature_c: float | None) -> None:
         """Run the model's kernel over ``rows`` into ``values`` (flat); then the temperature."""
-        moved = temperature_c is not None \
-            and abs(temperature_c - self.temperature_c) >= TEMPERATURE_QUANTUM
+        moved = temperature_c is not None and self._moves(temperature_c)
         if not self._started:
             if moved:  # the part starts at this temperature
                 self._set_temperature(rows[0, IN_T], float(temperature_c))
@@ -1404,6 +1402,10 @@ class Emulator:
             self._refuse(rows, done)
         if moved:
             self._set_temperature(rows[-1, IN_T], float(temperature_c))
+
+    def _moves(self, temperature_c: float) -> bool:
+        """Whether ``temperature_c`` (deg C) is far enough from the part's to re-derive it."""
+        return abs(temperature_c - self.temperature_c) >= TEMPERATURE_QUANTUM
 
     def _feed_random(self, rows: np.ndarray, values: np.ndarray) -> int:
         """

@@ -44,6 +44,35 @@ def test_expm_ends_its_series_at_scipys_exponential():
             assert np.abs(out - want).max() <= 4e-15 * np.abs(want).max() * max(1.0, scale)
 
 
+def test_expm_series_is_scipys_exponential_up_to_the_largest_factor():
+    config = load_config('rebalanced')
+    l0 = slow.slow_flow(config).l0
+    period = 2 * math.pi
+    for largest, squares in ((4 * period, 0), (40 * period, 4)):
+        powers, terms, squarings = mat4.powers(l0, largest)
+        assert squarings == squares and terms < mat4.SERIES_TERMS
+        out, tmp = np.empty((4, 4)), np.empty((4, 4))
+        for factor in (1e-3, 0.37 * period, largest):
+            mat4.expm_series(powers, terms, squarings, factor, out, tmp)
+            want = expm(l0 * factor)
+            assert np.abs(out - want).max() <= 4e-15 * np.abs(want).max()
+
+
+def test_a_piece_is_the_linear_flow_with_its_polynomial_forcing():
+    config = load_config('rebalanced')
+    l0 = slow.slow_flow(config).l0
+    rng = np.random.default_rng(5)
+    s0, g, c1, c2 = (rng.standard_normal(4) * scale for scale in (1e-4, 1e-6, 1e-7, 1e-8))
+    for h in (1e-9, 0.4, 2 * math.pi):
+        s = np.concatenate([s0, [0.0, 0.0]])
+        loops.piece_step(s, h, l0, g, c1, c2, np.empty((2, 4)))
+        forced, _ = quad_vec(lambda r, h=h: expm(l0 * (h - r)) @ (g + c1 * r + c2 * r * r), 0.0, h,
+                             epsabs=1e-20)
+        want = expm(l0 * h) @ s0 + forced
+        np.testing.assert_allclose(s[:4], want, rtol=0, atol=1e-13 * np.abs(want).max())
+        assert s[4] == s[5] == 0.0  # the bounce is not its business
+
+
 def test_the_chains_batch_is_its_steps_one_by_one():
     config = load_config('rebalanced')  # a 2-pole filter, white noise through it
     chain = readout_chain.new_chain(config, np.eye(6) * 1e-6)

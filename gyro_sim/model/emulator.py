@@ -36,6 +36,7 @@ from gyro_sim.model import (
     environment,
     integrate,
     loops,
+    mat4,
     noise,
     output,
     readout_chain,
@@ -119,6 +120,8 @@ PART = layout(
     ('fr_psi', (3, 4, 4)),  # slow: the forcing's over T per c_k r^k (k = 0, 1, 2)
     ('fr_chol', (4, 4)),    # slow: the Brownian increment's factor over T
     ('fr_envelope_chol', (4, 4)),  # slow: the random vibration's envelope increment's over T
+    ('fr_powers', (mat4.SERIES_TERMS, 4, 4)),  # slow: L0^k / k! (mat4.expm_series)
+    ('fr_terms', ()), ('fr_squarings', ()),  # slow: the series' for a step's exp(L0 h/2)
     ('drive', ()),          # 1: the drive loop on (loops.Drive; full, cubic)
     ('drive_pole', (2,)),   # its amplitude's and phase's w T per drive period
     ('drive_std', (2,)),    # their noises per period (relative, rad)
@@ -628,67 +631,139 @@ def _accumulate(total, w, z_beta, z_alpha):
 @jit  # compiled apart, as _driven_flow (called once an input interval)
 def _rebalance_interval(part, state, v, s, tau0, tau1):
     """
-    :func:`_slow_interval` by force rebalance: the flow stepped to each drive period's end.
+    :func:`_slow_interval` by force rebalance: steps of at most ``fr_block`` drive periods.
 
-    Whole periods go up to ``fr_block`` at a time (:func:`_rebalance_periods`); a piece of a
-    period at the interval's ends in one Lawson step, with the command's forcing ``G v`` held
-    (:func:`loops.rebalance_forcing`) and a moving drive's terms (:func:`_driven_flow`). At
-    each period's end the PI steps on the period's mean of the amplitudes (trapezoidal over
-    its pieces; in the reference's frame) plus the pickoff noise the demodulator averages
-    over it, as the full model's loop on its window (docs/loops.md: a continuous loop misses
-    the full model's by 1.7-2.9 %).
+    A step ends at the interval's end or at the ``fr_block``-th period's end from its start
+    (:func:`_rebalance_step`); within it the PI steps at each period's end on the period's
+    mean of the amplitudes (trapezoidal; in the reference's frame) plus the pickoff noise the
+    demodulator averages over it, as the full model's loop on its window (docs/loops.md: a
+    continuous loop misses the full model's by 1.7-2.9 %).
     """
-    x, p, mu_z = v.x, v.p, v.c.mu_z
     fr = _rebalance_views(part, state)
     index = int(state[STATE.index.start])
     period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
-    block = int(part[PART.fr_block.start])
-    driven = part[PART.drive.start] != 0.0
-    brownian = p[noise.P_BROWNIAN] != 0.0
-    envelope = p[noise.P_ENVELOPE] != 0.0
-    k, nl = s.k, s.nl
+    block = part[PART.fr_block.start]
     tau, j = tau0, 0
     while tau < tau1:
-        done = state[STATE.fr_k.start]
-        whole = int(math.floor(tau1 / period)) - int(done)
-        if whole > 0 and (done + whole) * period > tau1:
-            whole -= 1
-        if whole > 0 and tau == done * period:
-            m = min(whole, block)
-            _rebalance_periods(part, state, v, s, fr, tau, m, index, j)
-            tau, j = (done + m) * period, j + m
-            continue
-        end = (done + 1.0) * period
-        b_end = min(end, tau1)
-        h = b_end - tau
-        b = loops.rebalance_forcing(s.b, fr.g, fr.cmd, view(state, STATE.null_flow_b))
-        z_beta, z_alpha = _reference(part, state, x)
-        _accumulate(fr.total, 0.5 * h, z_beta, z_alpha)
-        theta = 0.0
-        if driven:
-            b, k, nl, theta, _ = _driven_flow(part, state, p, v.z, b, s.k, s.nl, tau, h)
-        slow.lawson_steps(x, tau, h, 1, v.seg, s.l0, s.l3, k, b, nl, mu_z,
-                          s.cache, s.mats, s.vecs, s.env)
-        if driven:
-            _turn(state, x, theta)
-        if brownian:
-            chol = noise.brownian_factor(slow._exponentials(s.l0, h, s.cache, s.mats)[1],
-                                         h, p, s.diffusion, s.stationary, s.noise_mats)
-            noise.slow_brownian(x, chol, h, p, nl[slow.NL_WB2], mu_z, index, j, v.z)
-        if envelope:
-            chol = noise.envelope_factor(slow._exponentials(s.l0, h, s.cache, s.mats)[1],
-                                         h, p, s.envelope, s.envelope_stationary,
-                                         s.envelope_mats)
-            noise.slow_envelope(x, chol, p, index, j, v.z)
-        z_beta, z_alpha = _reference(part, state, x)
-        _accumulate(fr.total, 0.5 * h, z_beta, z_alpha)
-        if b_end >= end - 1e-12 * period:
-            for m in range(4):
-                fr.mean[m] = fr.total[m] / period
-                fr.total[m] = 0.0
-            _rebalance_window(part, state, v, fr, period)
-        _rebalance_read(part, v, fr, z_beta, z_alpha, h, index, j)
-        tau, j = b_end, j + 1
+        end = min(tau1, (state[STATE.fr_k.start] + block) * period)
+        j = _rebalance_step(part, state, v, s, fr, tau, end, index, j)
+        tau = end
+
+
+@jit(inline=True)
+def _rebalance_step(part, state, v, s, fr, ta, tb, index, j):
+    """
+    Step ``[ta, tb]`` by force rebalance, sub-step ``j`` of the interval on; the next ``j``.
+
+    The perturbation is fitted once over the step (:func:`slow.forcing_fit`, its stages
+    carrying the step's first command); then the piece of a period from ``ta`` to the next
+    period's start (:func:`_rebalance_piece`), the whole periods (:func:`_rebalance_periods`)
+    and the piece from the last one's end to ``tb``, under the fit and the command, each a
+    sub-step (the noises' and the readout chain's counter). docs/loops.md "The slow model's
+    periods".
+    """
+    x, p, seg = v.x, v.p, v.seg
+    period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
+    tol = 1e-12 * period + 1e-15 * tb  # a period's end within it is reached (a few ulps)
+    h = tb - ta
+    cmd, fit, f, psi, g_t = fr.cmd, fr.fit, fr.f, fr.psi, fr.g
+    b, k, nl, theta, a = s.b, s.k, s.nl, 0.0, 1.0
+    driven = part[PART.drive.start] != 0.0
+    if driven:
+        b, k, nl, theta, a = _driven_flow(part, state, p, v.z, s.b, s.k, s.nl, ta, h)
+    rot = complex(math.cos(theta), -math.sin(theta))  # loops.rotate: the reference's frame
+    wb2, zeta2 = slow.bounce_terms(x, seg, ta, nl, s.env, s.vecs[8, :3])
+    g = f[3]
+    _command_forcing(g_t, cmd, a, g)
+    e_half, e_full = s.mats[0], s.mats[1]
+    _flow_exponential(part, 0.5 * h, e_half, e_full)
+    mat4.matmul(e_half, e_half, e_full)
+    slow.forcing_fit(x, ta, h, seg, s.l3, k, b, nl, g, zeta2, e_half, e_full, s.vecs,
+                     s.env, fit)
+    for r in range(4):  # a whole period's forcing from q into the step: f0 + q f1 + q^2 f2
+        f0 = f1 = f2 = 0.0
+        for q in range(4):
+            f0 += psi[0, r, q] * fit[0, q] + psi[1, r, q] * fit[1, q] + psi[2, r, q] * fit[2, q]
+            f1 += psi[0, r, q] * fit[1, q] + 2.0 * psi[1, r, q] * fit[2, q]
+            f2 += psi[0, r, q] * fit[2, q]
+        f[0, r], f[1, r], f[2, r] = f0, f1, f2
+    t, done = ta, state[STATE.fr_k.start]
+    if t > done * period + tol:  # the rest of a period begun before the step
+        end = min(tb, (done + 1.0) * period)
+        j = _rebalance_piece(part, state, v, s, fr, t, end - t, t - ta, rot, wb2, a, nl, index,
+                             j, end >= (done + 1.0) * period - tol)
+        t, done = end, state[STATE.fr_k.start]
+    whole = 0  # the periods' ends as the interval's steps compute them, k T
+    while (done + whole + 1.0) * period <= tb + tol:
+        whole += 1
+    if whole > 0:
+        _rebalance_periods(part, state, v, s, fr, done * period, whole, done * period - ta,
+                           rot, wb2, a, nl, index, j)
+        j += whole
+        t = (done + whole) * period
+    if tb > t + tol:  # the start of a period the step ends in
+        j = _rebalance_piece(part, state, v, s, fr, t, tb - t, t - ta, rot, wb2, a, nl, index,
+                             j, False)
+    if driven:
+        _turn(state, x, theta)
+    return j
+
+
+@jit(inline=True)
+def _flow_exponential(part, h, out, tmp):
+    """``out = exp(L0 h)`` of a rebalanced part's step or piece (:func:`mat4.expm_series`)."""
+    mat4.expm_series(view(part, PART.fr_powers), int(part[PART.fr_terms.start]),
+                     int(part[PART.fr_squarings.start]), h, out, tmp)
+
+
+@jit(inline=True)
+def _command_forcing(g_t, cmd, a, out):
+    """``out = A G v``: the flow's forcing by the command ``v`` at drive amplitude ``A``."""
+    for r in range(4):
+        out[r] = a * (g_t[r, 0] * cmd[0] + g_t[r, 1] * cmd[1] + g_t[r, 2] * cmd[2]
+                      + g_t[r, 3] * cmd[3])
+
+
+@jit(inline=True)
+def _rebalance_piece(part, state, v, s, fr, t, h, q, rot, wb2, a, nl, index, j, ends):
+    """
+    Step a piece ``h`` (tau) of a drive period from ``t``, ``q`` into its step; next ``j``.
+
+    The flow under the step's fit and the present command (:func:`loops.piece_step`), the
+    bounce's exact step, the noises over ``h``, the window's share; with ``ends`` the period
+    ends with it and the PI steps on its window (:func:`_rebalance_window`).
+    """
+    x, p, mu_z, seg, fit = v.x, v.p, v.c.mu_z, v.seg, fr.fit
+    period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
+    _accumulate(fr.total, 0.5 * h, complex(x[2], x[3]) * rot, complex(x[0], x[1]) * rot)
+    g, c1, c2 = fr.f[3], s.vecs[6], s.vecs[7]
+    _command_forcing(fr.g, fr.cmd, a, g)
+    for m in range(4):  # the fit from q on: c(q + r) = (c0 + c1 q + c2 q^2) + ...
+        g[m] += fit[0, m] + q * (fit[1, m] + q * fit[2, m])
+        c1[m] = fit[1, m] + 2.0 * q * fit[2, m]
+        c2[m] = fit[2, m]
+    loops.piece_step(x, h, s.l0, g, c1, c2, s.mats[0])
+    x[4], x[5] = slow.bounce_step_by(x[4], x[5], t, h, seg, wb2, mu_z,
+                                     slow.bounce_transition(h, wb2, mu_z))
+    brownian, envelope = p[noise.P_BROWNIAN] != 0.0, p[noise.P_ENVELOPE] != 0.0
+    if brownian or envelope:
+        _flow_exponential(part, h, s.mats[0], s.mats[1])
+    if brownian:
+        chol = noise.brownian_factor(s.mats[0], h, p, s.diffusion, s.stationary, s.noise_mats)
+        noise.slow_brownian(x, chol, h, p, nl[slow.NL_WB2], mu_z, index, j, v.z)
+    if envelope:
+        chol = noise.envelope_factor(s.mats[0], h, p, s.envelope, s.envelope_stationary,
+                                     s.envelope_mats)
+        noise.slow_envelope(x, chol, p, index, j, v.z)
+    z_beta, z_alpha = complex(x[2], x[3]) * rot, complex(x[0], x[1]) * rot
+    _accumulate(fr.total, 0.5 * h, z_beta, z_alpha)
+    if ends:
+        for m in range(4):
+            fr.mean[m] = fr.total[m] / period
+            fr.total[m] = 0.0
+        _rebalance_window(part, state, v, fr, period)
+    _rebalance_read(part, v, fr, z_beta, z_alpha, h, index, j)
+    return j + 1
 
 
 @jit(inline=True)
@@ -719,43 +794,21 @@ def _rebalance_read(part, v, fr, z_beta, z_alpha, h, index, sub):
 
 
 @jit(inline=True)
-def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
+def _rebalance_periods(part, state, v, s, fr, tau, m, q, rot, wb2, a, nl, index, j):
     """
-    ``m`` whole drive periods from ``tau`` (a period's start) by force rebalance, one step.
+    ``m`` whole drive periods from ``tau`` (a period's start), ``q`` into their step.
 
-    The perturbation is fitted once over the step (:func:`slow.forcing_fit`, its stages
-    carrying the step's first command); then each period takes the exact linear map with
-    the fit's and the command's forcing (:func:`loops.period_maps`), the bounce's exact step,
-    the noises (``j + n``: the interval's step) and the PI on the period's window
+    Each period takes the exact linear map with the fit's forcing (``fr.f``: its rows 0-2
+    from the step's start) and the command's (:func:`loops.period_maps`), the bounce's exact
+    step, the noises (``j + n``: the interval's sub-step) and the PI on the period's window
     (trapezoidal, as the pieces'); the readings of each period's end go to the readout chain
-    in one call (:func:`readout_chain.steps`). docs/loops.md "The slow model's periods".
+    in one call (:func:`readout_chain.steps`).
     """
     x, p, mu_z, seg, z = v.x, v.p, v.c.mu_z, v.seg, v.z
     period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
-    h = m * period
     cmd, xi, kp, ki, mean = fr.cmd, fr.xi, fr.kp, fr.ki, fr.mean
-    fit, f, psi, e_t, p_t, g_t = fr.fit, fr.f, fr.psi, fr.e, fr.p, fr.g
-    b, k, nl, theta, a = s.b, s.k, s.nl, 0.0, 1.0
-    driven = part[PART.drive.start] != 0.0
-    if driven:
-        b, k, nl, theta, a = _driven_flow(part, state, p, z, s.b, s.k, s.nl, tau, h)
-    rot = complex(math.cos(theta), -math.sin(theta))  # loops.rotate: the reference's frame
-    wb2, zeta2 = slow.bounce_terms(x, seg, tau, nl, s.env, s.vecs[8, :3])
+    f, e_t, p_t = fr.f, fr.e, fr.p
     bounce = slow.bounce_transition(period, wb2, mu_z)  # every period's
-    g = f[3]
-    for r in range(4):
-        g[r] = a * (g_t[r, 0] * cmd[0] + g_t[r, 1] * cmd[1] + g_t[r, 2] * cmd[2]
-                    + g_t[r, 3] * cmd[3])
-    e_half, e_full = slow._exponentials(s.l0, h, s.cache, s.mats)
-    slow.forcing_fit(x, tau, h, seg, s.l3, k, b, nl, g, zeta2, e_half, e_full, s.vecs,
-                     s.env, fit)
-    for r in range(4):  # period n's forcing: f0 + n f1 + n^2 f2
-        f0 = f1 = f2 = 0.0
-        for q in range(4):
-            f0 += psi[0, r, q] * fit[0, q] + psi[1, r, q] * fit[1, q] + psi[2, r, q] * fit[2, q]
-            f1 += period * (psi[0, r, q] * fit[1, q] + 2.0 * psi[1, r, q] * fit[2, q])
-            f2 += period * period * psi[0, r, q] * fit[2, q]
-        f[0, r], f[1, r], f[2, r] = f0, f1, f2
     brownian = p[noise.P_BROWNIAN] != 0.0
     envelope = p[noise.P_ENVELOPE] != 0.0
     chol, envelope_chol = view(part, PART.fr_chol), view(part, PART.fr_envelope_chol)
@@ -766,10 +819,11 @@ def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
     # inside it (_rebalance_window's) cost 130 ns a period more, measured
     for n in range(m):
         z_alpha0, z_beta0 = complex(x[0], x[1]) * rot, complex(x[2], x[3]) * rot
+        qn = q + n * period
         for r in range(4):
-            acc = f[0, r] + n * f[1, r] + n * n * f[2, r]
-            for q in range(4):
-                acc += e_t[r, q] * x[q] + a * p_t[r, q] * cmd[q]
+            acc = f[0, r] + qn * (f[1, r] + qn * f[2, r])
+            for c in range(4):
+                acc += e_t[r, c] * x[c] + a * p_t[r, c] * cmd[c]
             y[r] = acc
         x[0], x[1], x[2], x[3] = y[0], y[1], y[2], y[3]
         t = tau + n * period
@@ -791,8 +845,6 @@ def _rebalance_periods(part, state, v, s, fr, tau, m, index, j):
         _write_readings(u, at, z_beta, z_alpha, readout)
         loops.command_rates(u, at, cmd, v0, scale)
     state[STATE.fr_k.start] = counter
-    if driven:
-        _turn(state, x, theta)
     readout_chain.steps(u, m, period / part[PART.w_t.start], seed, index, j,
                         p[noise.P_WHITE] != 0.0, v.chain, z)
 
@@ -1209,6 +1261,9 @@ class Emulator:
                 self._slow.flow.l0, fields['fr_g'], period)
             fields['fr_chol'], fields['fr_envelope_chol'] = self._period_factors(
                 fields['fr_e'], period)
+            # a step's exp(L0 h/2) (h up to fr_block periods), a piece's exp(L0 h)
+            fields['fr_powers'], fields['fr_terms'], fields['fr_squarings'] = mat4.powers(
+                self._slow.flow.l0, max(0.5 * fields['fr_block'], 1.0) * period)
         return fields
 
     def _period_factors(self, e: np.ndarray, period: float) -> tuple:

@@ -538,6 +538,50 @@ def period_maps(l0: np.ndarray, g: np.ndarray, period: float) -> tuple[np.ndarra
     return x[:n, :n], psi[0] @ g, psi
 
 
+#: A term of :func:`piece_step`'s series below this share of the state ends it.
+PIECE_SMALL = 2.0**-56
+#: The most terms it sums (a piece is under a drive period: |L0 h| < 0.13 on the shipped
+#: parts, 11 terms).
+PIECE_TERMS = 40
+
+
+@jit(inline=True)
+def piece_step(s, h, l0, g, c1, c2, d):
+    """
+    ``s[:4] <- s(h)`` of ``s' = L0 s + g + c1 r + c2 r^2``: its Taylor series at ``r = 0``.
+
+    The derivatives ``d1 = L0 s + g``, ``d2 = L0 d1 + c1``, ``d3 = L0 d2 + 2 c2``,
+    ``d_k = L0 d_(k-1)``, summed with ``h^k / k!`` until a term is below ``PIECE_SMALL`` of
+    the state's largest element (docs/loops.md "The slow model's periods"). ``g``, ``c1``,
+    ``c2`` (4,); ``d`` (>= 2, 4) scratch.
+    """
+    big = 0.0
+    for m in range(4):
+        d[0, m] = s[m]
+        big = max(big, abs(s[m]))
+    coef = 1.0
+    for k in range(1, PIECE_TERMS):
+        prev, cur = (k - 1) % 2, k % 2
+        coef *= h / k
+        largest = 0.0
+        for m in range(4):
+            acc = (l0[m, 0] * d[prev, 0] + l0[m, 1] * d[prev, 1] + l0[m, 2] * d[prev, 2]
+                   + l0[m, 3] * d[prev, 3])
+            if k == 1:
+                acc += g[m]
+            elif k == 2:
+                acc += c1[m]
+            elif k == 3:
+                acc += 2.0 * c2[m]
+            d[cur, m] = acc
+            largest = max(largest, abs(coef * acc))
+        for m in range(4):
+            s[m] += coef * d[cur, m]
+            big = max(big, abs(s[m]))
+        if k >= 3 and largest <= PIECE_SMALL * big:
+            break
+
+
 @jit(inline=True)
 def rebalance_groups(buf, v, unit):
     """Apply the command ``v`` (4,) to the groups: ``mu_ds, k_ds -= v unit`` (unit: (4,))."""

@@ -1,8 +1,9 @@
 """
 Compiled small-matrix kernels (4 x 4 in the slow flow), allocation-free.
 
-:func:`matmul` (``out = a b``), :func:`matvec` (``out = a x``) and :func:`expm`
-(``out = exp(factor a)`` by scaling and squaring) write into arrays the caller provides, so
+:func:`matmul` (``out = a b``), :func:`matvec` (``out = a x``), :func:`expm`
+(``out = exp(factor a)`` by scaling and squaring) and :func:`expm_series` (the same from
+``a``'s powers, packed once) write into arrays the caller provides, so
 the compiled loops that call them allocate nothing. Every sum starts at 0.0 and runs in
 index order: the callers' results depend on that order to the last bit. Used by
 :mod:`gyro_sim.model.slow` (the integrating factor ``exp(L0 h)`` of its Lawson RK4,
@@ -12,6 +13,8 @@ matrices, ``docs/stability.md``) on 4 x 4 matrices, and by :mod:`gyro_sim.model.
 """
 
 import math
+
+import numpy as np
 
 from gyro_sim.model.jit import jit
 
@@ -78,6 +81,57 @@ def expm(a, factor, out, term, tmp):
                 out[m, n] += tmp[m, n]
         if big < EXPM_SMALL:
             break
+    for _ in range(squarings):
+        matmul(out, out, tmp)
+        for m in range(size):
+            for n in range(size):
+                out[m, n] = tmp[m, n]
+
+
+#: Most terms of :func:`expm_series` a part packs (:func:`powers`).
+SERIES_TERMS = 20
+#: The largest norm of the matrix at which :func:`expm_series` sums its series.
+SERIES_NORM = 0.5
+
+
+def powers(a: np.ndarray, largest: float) -> tuple[np.ndarray, int, int]:
+    """
+    Return ``(a^k / k!`` for k < SERIES_TERMS, terms, squarings) for ``exp(factor a)``.
+
+    For factors up to ``largest``: the squarings bring ``|factor a|`` (1-norm) to at most
+    ``SERIES_NORM``, where ``terms`` terms leave less than ``EXPM_SMALL`` out.
+    """
+    size = a.shape[0]
+    norm = float(np.abs(a).sum(axis=0).max()) * largest
+    squarings = max(0, math.ceil(math.log2(norm / SERIES_NORM))) if norm > 0 else 0
+    reduced, term, terms = norm * 0.5**squarings, 1.0, 1
+    while term >= EXPM_SMALL * math.exp(-reduced) and terms < SERIES_TERMS:
+        term *= reduced / terms
+        terms += 1
+    out = np.empty((SERIES_TERMS, size, size))
+    out[0] = np.eye(size)
+    for k in range(1, SERIES_TERMS):
+        out[k] = out[k - 1] @ a / k
+    return out, terms, squarings
+
+
+@jit(inline=True)
+def expm_series(a_powers, terms, squarings, factor, out, tmp):
+    """
+    ``out = exp(factor a)`` from :func:`powers`: Horner's sum at ``factor / 2^squarings``.
+
+    ``a_powers`` (SERIES_TERMS, n, n), ``terms`` and ``squarings`` as :func:`powers` returns
+    them for factors up to the largest ``factor`` given; ``tmp`` (n x n) scratch.
+    """
+    size = out.shape[0]
+    x = factor * 0.5**squarings
+    for m in range(size):
+        for n in range(size):
+            out[m, n] = a_powers[terms - 1, m, n]
+    for k in range(terms - 2, -1, -1):  # the elements side by side: one vector operation
+        for m in range(size):
+            for n in range(size):
+                out[m, n] = out[m, n] * x + a_powers[k, m, n]
     for _ in range(squarings):
         matmul(out, out, tmp)
         for m in range(size):

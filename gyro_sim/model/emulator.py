@@ -114,7 +114,7 @@ PART = layout(
     ('fr_period', ()),      # the loop's step, the drive period (tau)
     ('fr_v0', (4,)),        # the calibration's settled command at rest
     ('fr_scale', (2,)),     # rad/s per unit command: Om1 per v_c2, Om2 per v_c1
-    ('fr_block', ()),       # slow: the whole drive periods of one step (at most max_step)
+    ('fr_block', ()),       # slow: the most drive periods of one step (within max_step)
     ('fr_e', (4, 4)),       # slow: exp(L0 T) over a drive period T (loops.period_maps)
     ('fr_p', (4, 4)),       # slow: the command's forcing over T, per unit command
     ('fr_psi', (3, 4, 4)),  # slow: the forcing's over T per c_k r^k (k = 0, 1, 2)
@@ -129,7 +129,7 @@ PART = layout(
     ('drive_wb2', ()),      # its bounce stiffness per unit A^2 - 1
 )
 
-#: The most whole drive periods of one slow step by force rebalance (_rebalance_periods).
+#: The most drive periods of one slow step by force rebalance (_rebalance_step).
 FR_BLOCK = int(slow.MAX_STEP_PERIODS)
 
 #: A run's state; the bias processes (:func:`noise.initial_bias`) and scratch for the normal
@@ -1254,7 +1254,7 @@ class Emulator:
             # a two-sided density p^2 on each amplitude, averaged over the period T: p^2 / T
             fields['fr_pickoff'] = self.config.noise.pickoff * math.sqrt(
                 self._sc.w_t / fields['fr_period'])
-            # whole periods a step (_rebalance_periods), T the kernels' own drive period
+            # periods a step (_rebalance_step), T the kernels' own drive period
             whole = math.floor(self._slow.max_step / period * (1 + 1e-12))
             fields['fr_block'] = min(FR_BLOCK, max(1, whole))
             fields['fr_e'], fields['fr_p'], fields['fr_psi'] = loops.period_maps(

@@ -505,9 +505,6 @@ def _slow_interval(part, state, v, s, tau0, tau1):
     brownian = p[noise.P_BROWNIAN] != 0.0
     envelope = p[noise.P_ENVELOPE] != 0.0
     nulling = part[PART.nulling.start] != 0.0
-    if part[PART.rebalance.start] != 0.0:
-        _rebalance_interval(part, state, v, s, tau0, tau1)
-        return
     driven = part[PART.drive.start] != 0.0
     if not (brownian or envelope or v.chain.a.shape[0] or nulling or driven):  # one call
         slow.lawson_steps(x, tau0, h, n_steps, v.seg, s.l0, s.l3, s.k, s.b, s.nl, mu_z,
@@ -628,8 +625,8 @@ def _accumulate(total, w, z_beta, z_alpha):
     total[3] += w * z_beta.imag
 
 
-@jit  # compiled apart, as _driven_flow (called once an input interval)
-def _rebalance_interval(part, state, v, s, tau0, tau1):
+@jit(inline=True)
+def _rebalance_interval(part, state, chain, tau0, tau1):
     """
     :func:`_slow_interval` by force rebalance: steps of at most ``fr_block`` drive periods.
 
@@ -637,8 +634,10 @@ def _rebalance_interval(part, state, v, s, tau0, tau1):
     (:func:`_rebalance_step`); within it the PI steps at each period's end on the period's
     mean of the amplitudes (trapezoidal; in the reference's frame) plus the pickoff noise the
     demodulator averages over it, as the full model's loop on its window (docs/loops.md: a
-    continuous loop misses the full model's by 1.7-2.9 %).
+    continuous loop misses the full model's by 1.7-2.9 %). ``part``, ``state``, ``chain``:
+    :func:`_slow_inputs`' buffers.
     """
+    v, s = _run_views(part, state, chain), _slow_views(part, state)
     fr = _rebalance_views(part, state)
     index = int(state[STATE.index.start])
     period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
@@ -923,9 +922,9 @@ def _slow_inputs(part, state, chain, inputs, out):
     """
     :meth:`Emulator.update` of the slow model for each row of ``inputs``, in one call.
 
-    Each input: its interval (:func:`_slow_interval`), the bias processes, the reading at
-    its end from the tilts reconstructed there. The first input (the time origin) has no
-    interval: its reading settles the chain on the initial state.
+    Each input: its interval (:func:`_slow_interval`; :func:`_rebalance_interval`), the bias
+    processes, the reading at its end from the tilts reconstructed there. The first input (the
+    time origin) has no interval: its reading settles the chain on the initial state.
 
     Parameters
     ----------
@@ -963,7 +962,10 @@ def _slow_inputs(part, state, chain, inputs, out):
             z_beta, z_alpha = _reference(part, state, x)
             _loop_read(part, state, v, z_beta, z_alpha, 0.0, 0, 0)
         else:
-            _slow_interval(part, state, v, s, v.seg[TAU0], tau1)
+            if part[PART.rebalance.start] != 0.0:
+                _rebalance_interval(part, state, chain, v.seg[TAU0], tau1)
+            else:
+                _slow_interval(part, state, v, s, v.seg[TAU0], tau1)
             noise.advance_bias(v.bias, dt, v.p, v.flicker_tau, v.flicker_sigma,
                                int(state[STATE.index.start]), v.z)
         seen = x

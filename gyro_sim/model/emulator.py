@@ -555,7 +555,7 @@ def _reference(part, state, x):
     return loops.rotate(z_beta, theta), loops.rotate(z_alpha, theta)
 
 
-@jit  # compiled apart: inlined twice, the kernels' first compilation took 165 s, not 93
+@jit(inline=True)
 def _driven_flow(part, state, p, z, b, k0, nl0, tau, h):
     """
     Step the drive loop over the periods ending in ``(tau, tau + h]``; the flow's terms there.

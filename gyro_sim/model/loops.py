@@ -615,15 +615,6 @@ def rebalance_step(v, xi, s, kp, ki, period):
         v[m] = acc
 
 
-@jit(inline=True)
-def rebalance_forcing(b, g, v, out):
-    """Return the slow flow's ``b`` with the command's forcing ``G v`` added, in ``out``."""
-    out[:, :] = b
-    for m in range(4):
-        out[m, 0] += g[m, 0] * v[0] + g[m, 1] * v[1] + g[m, 2] * v[2] + g[m, 3] * v[3]
-    return out
-
-
 # The drive loop (../shared/MODEL.md section 11; docs/loops.md "The drive loop"). The drive
 # stays prescribed, ``phi = Phi A sin(nu tau + theta)``, with its relative amplitude ``A`` and
 # phase ``theta`` (against the demodulator's reference) from an amplitude control and a phase

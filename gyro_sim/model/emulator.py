@@ -555,7 +555,7 @@ def _reference(part, state, x):
     return loops.rotate(z_beta, theta), loops.rotate(z_alpha, theta)
 
 
-@jit(inline=True)
+@jit  # compiled apart: inlined twice, the kernels' first compilation took 165 s, not 93
 def _driven_flow(part, state, p, z, b, k0, nl0, tau, h):
     """
     Step the drive loop over the periods ending in ``(tau, tau + h]``; the flow's terms there.
@@ -625,7 +625,7 @@ def _accumulate(total, w, z_beta, z_alpha):
     total[3] += w * z_beta.imag
 
 
-@jit(inline=True)
+@jit  # compiled apart: inlined, it tripled the slow kernel's compilation (docs/performance.md)
 def _rebalance_interval(part, state, chain, tau0, tau1):
     """
     :func:`_slow_interval` by force rebalance: steps of at most ``fr_block`` drive periods.

@@ -236,7 +236,9 @@ def test_nonlinearity_rows_at_contact_are_marked(monkeypatch):
 def test_the_command_runs_as_a_program(tmp_path):
     scenario = _scenario(tmp_path, 0.01, 1000)
     command = [sys.executable, '-m', 'gyro_sim.cli', 'simulate', scenario, '--out', 'run.csv']
-    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    # from here the installed package runs: in a fresh tree numba compiles its kernels first,
+    # minutes on a slow host (docs/performance.md "Setup and test times")
+    result = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=900)
     assert result.returncode == 0, result.stderr
     assert (tmp_path / 'run.csv').read_text().splitlines()[0] == HEADER
     assert 'rate estimate' in result.stdout

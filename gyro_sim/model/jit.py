@@ -6,8 +6,9 @@ The model functions are plain scalar Python; :func:`jit` compiles them with ``nu
 speed. Without numba, or with the standard ``NUMBA_DISABLE_JIT=1``, the same source runs as
 Python: that is the reference path, and the tests compare the two. :func:`compiled` tells
 which path runs. The compiled code is cached on disk in a folder per content of this
-package's sources (:func:`cache_dir`), unless ``NUMBA_CACHE_DIR`` is set. Why and what it
-costs: ``docs/performance.md``.
+package's sources (:func:`cache_dir`), unless ``NUMBA_CACHE_DIR`` is set, and shared by every
+copy of those sources (a clone and its colcon install tree: :class:`ModelCacheLocator`). Why
+and what it costs: ``docs/performance.md``.
 """
 
 from collections.abc import Callable
@@ -51,15 +52,44 @@ def cache_dir() -> Path:
     return cache_base() / f'numba-{source_digest()[:16]}'
 
 
-if 'NUMBA_CACHE_DIR' not in os.environ:
+_OWN_CACHE = 'NUMBA_CACHE_DIR' not in os.environ
+if _OWN_CACHE:
     os.environ['NUMBA_CACHE_DIR'] = str(cache_dir())
     if 'numba' in sys.modules:  # imported before us: read the environment again
         sys.modules['numba'].core.config.reload_config()
 
 try:
     import numba
+    from numba.core import caching
 except ImportError:  # pragma: no cover - numba is in the pinned requirements
     numba = None
+
+MODEL_DIR = Path(__file__).resolve().parent
+
+
+if numba is not None:
+    class ModelCacheLocator(caching.UserProvidedCacheLocator):
+        """
+        Numba's cache locator for the model's kernels: ``cache_dir() / 'model'``, any tree.
+
+        Numba's own keys the folder by the source file's path, so a clone's tree and its
+        install tree compiled every kernel twice. The folder's name keys the content of all
+        the model's sources and numba's stamp is each file's hash, so copies can share it.
+        """
+
+        def __init__(self, py_func, py_file):
+            super().__init__(py_func, py_file)
+            self._cache_path = os.path.join(numba.config.CACHE_DIR, 'model')
+
+        @classmethod
+        def from_function(cls, py_func, py_file):
+            """Return the locator of a function of this tree's ``gyro_sim/model``, else None."""
+            if Path(py_file).resolve().parent != MODEL_DIR:
+                return None
+            return super().from_function(py_func, py_file)
+
+    if _OWN_CACHE and ModelCacheLocator not in caching.CacheImpl._locator_classes:
+        caching.CacheImpl._locator_classes.insert(0, ModelCacheLocator)
 
 
 def jit(func: F | None = None, *, inline: bool = False):

@@ -10,7 +10,8 @@ the faults (:data:`FAULTS`: ``contact`` when the rim reaches the gap, ``over ran
 ``rate_range``, ``input limit`` when an input rate is beyond what the model carries,
 :func:`carried_rate`, and the model carries that rate instead). :meth:`Emulator.run` is
 the same for a batch. Both are one compiled call of one kernel per model
-(:func:`_slow_inputs`, :func:`_fast_inputs`) over the part's constants (:data:`PART`) and
+(:func:`_slow_inputs`, for force rebalance :func:`_rebalanced_inputs`, and
+:func:`_fast_inputs`) over the part's constants (:data:`PART`) and
 the run's state (:data:`STATE`), each one packed buffer with named fields. The full and cubic
 models add the configured vibration and shock (:mod:`~gyro_sim.model.environment`) to the
 specific force in their own time (the random vibration's window of grid points in the part
@@ -555,7 +556,7 @@ def _reference(part, state, x):
     return loops.rotate(z_beta, theta), loops.rotate(z_alpha, theta)
 
 
-@jit  # compiled apart: inlined twice, the kernels' first compilation took 165 s, not 93
+@jit(inline=True)
 def _driven_flow(part, state, p, z, b, k0, nl0, tau, h):
     """
     Step the drive loop over the periods ending in ``(tau, tau + h]``; the flow's terms there.
@@ -625,8 +626,8 @@ def _accumulate(total, w, z_beta, z_alpha):
     total[3] += w * z_beta.imag
 
 
-@jit  # compiled apart: inlined, it tripled the slow kernel's compilation (docs/performance.md)
-def _rebalance_interval(part, state, chain, tau0, tau1):
+@jit(inline=True)
+def _rebalance_interval(part, state, v, s, fr, tau0, tau1):
     """
     :func:`_slow_interval` by force rebalance: steps of at most ``fr_block`` drive periods.
 
@@ -634,11 +635,8 @@ def _rebalance_interval(part, state, chain, tau0, tau1):
     (:func:`_rebalance_step`); within it the PI steps at each period's end on the period's
     mean of the amplitudes (trapezoidal; in the reference's frame) plus the pickoff noise the
     demodulator averages over it, as the full model's loop on its window (docs/loops.md: a
-    continuous loop misses the full model's by 1.7-2.9 %). ``part``, ``state``, ``chain``:
-    :func:`_slow_inputs`' buffers.
+    continuous loop misses the full model's by 1.7-2.9 %).
     """
-    v, s = _run_views(part, state, chain), _slow_views(part, state)
-    fr = _rebalance_views(part, state)
     index = int(state[STATE.index.start])
     period = part[PART.grid_h.start] * electronics.DEMOD_SAMPLES
     block = part[PART.fr_block.start]
@@ -922,9 +920,10 @@ def _slow_inputs(part, state, chain, inputs, out):
     """
     :meth:`Emulator.update` of the slow model for each row of ``inputs``, in one call.
 
-    Each input: its interval (:func:`_slow_interval`; :func:`_rebalance_interval`), the bias
-    processes, the reading at its end from the tilts reconstructed there. The first input (the
-    time origin) has no interval: its reading settles the chain on the initial state.
+    Each input: its interval (:func:`_slow_interval`), the bias processes, the reading at its
+    end from the tilts reconstructed there (:func:`_slow_begin`, :func:`_slow_end`). The
+    first input (the time origin) has no interval: its reading settles the chain on the
+    initial state. Force rebalance's parts run :func:`_rebalanced_inputs` instead.
 
     Parameters
     ----------
@@ -945,39 +944,90 @@ def _slow_inputs(part, state, chain, inputs, out):
         The index of the first row whose time does not follow the last one's (nothing of it
         or after it ran), or ``n``.
     """
-    # views without an owner: nothing for numba to count in the loops (layout.borrowed)
-    part, state, chain = borrowed(part), borrowed(state), borrowed(chain)
-    inputs = borrowed(inputs)
-    out = shaped(borrowed(out), (inputs.shape[0], READING_SIZE))
-    v = _run_views(part, state, chain)
-    s = _slow_views(part, state)
-    x = v.x
+    part, state, chain, inputs, out = _borrowed(part, state, chain, inputs, out)
+    v, s = _run_views(part, state, chain), _slow_views(part, state)
     for i in range(inputs.shape[0]):
-        row = inputs[i]
-        dt = _interval(part, state, v, row)
+        dt, tau1 = _slow_begin(part, state, v, inputs[i])
         if dt != dt:
             return i
-        tau1 = part[PART.w_t.start] * (row[IN_T] - state[STATE.t0.start])
-        if dt == 0.0:
-            z_beta, z_alpha = _reference(part, state, x)
-            _loop_read(part, state, v, z_beta, z_alpha, 0.0, 0, 0)
-        else:
-            if part[PART.rebalance.start] != 0.0:
-                _rebalance_interval(part, state, chain, v.seg[TAU0], tau1)
-            else:
-                _slow_interval(part, state, v, s, v.seg[TAU0], tau1)
-            noise.advance_bias(v.bias, dt, v.p, v.flicker_tau, v.flicker_sigma,
-                               int(state[STATE.index.start]), v.z)
-        seen = x
-        if part[PART.drive.start] != 0.0:  # the reference's frame, where tau's phase is
-            seen = vector(state, STATE.drive_ref)
-            z_beta, z_alpha = _reference(part, state, x)
-            seen[0], seen[1], seen[2], seen[3] = z_alpha.real, z_alpha.imag, z_beta.real, \
-                z_beta.imag
-        slow.tilt_signals(v.c, seen, tau1, v.seg, s.tilts)
-        v.last[:] = row
-        _finish(part, state, v, s.tilts[0], s.tilts[2], x[4], dt, row, out[i])
+        if dt != 0.0:
+            _slow_interval(part, state, v, s, v.seg[TAU0], tau1)
+        _slow_end(part, state, v, s, inputs[i], dt, tau1, out[i])
     return inputs.shape[0]
+
+
+@jit
+def _rebalanced_inputs(part, state, chain, inputs, out):
+    """
+    :func:`_slow_inputs` of a force rebalance part (the same arguments and result).
+
+    Its intervals are :func:`_rebalance_interval`'s, inlined with the functions it calls:
+    a kernel of its own, so that the open-loop parts' kernel neither carries nor compiles
+    them (docs/performance.md "Setup and test times").
+    """
+    part, state, chain, inputs, out = _borrowed(part, state, chain, inputs, out)
+    v, s = _run_views(part, state, chain), _slow_views(part, state)
+    fr = _rebalance_views(part, state)
+    for i in range(inputs.shape[0]):
+        dt, tau1 = _slow_begin(part, state, v, inputs[i])
+        if dt != dt:
+            return i
+        if dt != 0.0:
+            _rebalance_interval(part, state, v, s, fr, v.seg[TAU0], tau1)
+        _slow_end(part, state, v, s, inputs[i], dt, tau1, out[i])
+    return inputs.shape[0]
+
+
+@jit(inline=True)
+def _borrowed(part, state, chain, inputs, out):
+    """
+    Return the kernels' arguments as views without an owner, ``out`` as (n, READING_SIZE).
+
+    Nothing for numba to count in the loops (:func:`layout.borrowed`): the caller keeps the
+    arrays alive for the call and no view outlives it.
+    """
+    inputs = borrowed(inputs)
+    return (borrowed(part), borrowed(state), borrowed(chain), inputs,
+            shaped(borrowed(out), (inputs.shape[0], READING_SIZE)))
+
+
+@jit(inline=True)
+def _slow_begin(part, state, v, row):
+    """
+    Return the slow model's interval that ``row`` ends (s; :func:`_interval`) and ``tau1``.
+
+    ``tau1`` is the model time at ``row``. At the first input (``dt`` 0) the reading of the
+    initial state settles the readout chain; ``dt`` NaN: ``row`` is out of order.
+    """
+    dt = _interval(part, state, v, row)
+    tau1 = part[PART.w_t.start] * (row[IN_T] - state[STATE.t0.start])
+    if dt == 0.0:
+        z_beta, z_alpha = _reference(part, state, v.x)
+        _loop_read(part, state, v, z_beta, z_alpha, 0.0, 0, 0)
+    return dt, tau1
+
+
+@jit(inline=True)
+def _slow_end(part, state, v, s, row, dt, tau1, out):
+    """
+    Finish the slow model's input ``row`` after its interval: bias, tilts, reading ``out``.
+
+    The tilts are reconstructed at ``tau1`` from the amplitudes in the reference's frame
+    (the drive loop's phase turns it).
+    """
+    x = v.x
+    if dt != 0.0:
+        noise.advance_bias(v.bias, dt, v.p, v.flicker_tau, v.flicker_sigma,
+                           int(state[STATE.index.start]), v.z)
+    seen = x
+    if part[PART.drive.start] != 0.0:  # the reference's frame, where tau's phase is
+        seen = vector(state, STATE.drive_ref)
+        z_beta, z_alpha = _reference(part, state, x)
+        seen[0], seen[1], seen[2], seen[3] = z_alpha.real, z_alpha.imag, z_beta.real, \
+            z_beta.imag
+    slow.tilt_signals(v.c, seen, tau1, v.seg, s.tilts)
+    v.last[:] = row
+    _finish(part, state, v, s.tilts[0], s.tilts[2], x[4], dt, row, out)
 
 
 @jit(inline=True)
@@ -1047,10 +1097,7 @@ def _fast_inputs(part, state, chain, inputs, out):
     Each input: its interval (:func:`_demodulated_interval`), the bias processes, the
     reading of the last whole drive period's amplitudes and the tilts at the input.
     """
-    # views without an owner: nothing for numba to count in the loops (layout.borrowed)
-    part, state, chain = borrowed(part), borrowed(state), borrowed(chain)
-    inputs = borrowed(inputs)
-    out = shaped(borrowed(out), (inputs.shape[0], READING_SIZE))
+    part, state, chain, inputs, out = _borrowed(part, state, chain, inputs, out)
     v = _run_views(part, state, chain)
     x = v.x
     for i in range(inputs.shape[0]):
@@ -1125,7 +1172,8 @@ class Emulator:
         if model == 'slow':
             self._slow = slow.SlowStepper(config)  # the flow of its mechanics, its environment
             self._base_flow = self._slow.flow  # Floquet at the start temperature
-        self._kernel = _slow_inputs if model == 'slow' else _fast_inputs
+        self._kernel = _fast_inputs if model != 'slow' else _rebalanced_inputs \
+            if config.electronics.sense.rebalanced else _slow_inputs
         self._noise = noise.noise_model(config, *((self._slow.flow.l0, self._slow.flow.g)
                                                   if model == 'slow' else ()))
         # the random vibration's realization, its window's grid indices and model times (s)

@@ -565,7 +565,7 @@ def lawson_steps(x, tau0, h, n_steps, seg, l0, l3, k, b, nl, mu_z, cache, mats, 
     return x
 
 
-@jit
+@jit(inline=True)
 def forcing_fit(x, t, h, seg, l3, k, b, nl, g, zeta2, e_half, e_full, vecs, env, c):
     """
     Fit the perturbation over a step ``h`` from ``t``: ``N(q) ~ c[0] + c[1] q + c[2] q^2``.

@@ -117,7 +117,7 @@ def pickoff(z_beta, z_alpha, cos_g, sin_g):
     return sin_g * z_alpha + cos_g * z_beta, cos_g * z_alpha - sin_g * z_beta
 
 
-@jit
+@jit(inline=True)
 def read(z_beta, z_alpha, r):
     """
     Rates (rad/s) and projected amplitudes (rad) of the true tilt amplitudes: section 8.

@@ -786,11 +786,12 @@ def drive_period(a, theta, pole, std, seed, period, z):
     """
     :func:`drive_step` over drive period ``period`` with its normals (``rng.DRIVE_LOOP``).
 
-    ``z`` (2,): scratch; zeros when the loop is noiseless (no draws). Returns ``(A, theta)``.
+    ``z`` (2,): scratch, the normals; zeros when the loop is noiseless (no draws). Returns
+    ``(A, theta)``.
     """
-    z[:] = 0.0
+    z[0] = z[1] = 0.0
     if std[0] != 0.0 or std[1] != 0.0:
-        rng.normals(seed, rng.DRIVE_LOOP, period, z)
+        z[0], z[1] = rng.normal_pair(seed, rng.DRIVE_LOOP, period)
     return drive_step(a, theta, pole, std, z)
 
 

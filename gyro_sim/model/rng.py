@@ -40,7 +40,7 @@ DRIVE_LOOP = 13     # the drive loop's amplitude and phase noise, per drive peri
 WINDOW_PICKOFF = 14  # the slow model's pickoff noise on force rebalance's window, per period
 
 
-@jit
+@jit(inline=True)
 def philox4x32(c0, c1, c2, c3, k0, k1):
     """Philox4x32-10 of counter ``(c0..c3)`` and key ``(k0, k1)`` (32-bit words): 4 words."""
     for _ in range(_ROUNDS):
@@ -55,32 +55,42 @@ def philox4x32(c0, c1, c2, c3, k0, k1):
     return np.uint64(c0), np.uint64(c1), np.uint64(c2), np.uint64(c3)
 
 
-@jit
-def normals(seed, stream, index, out, sub=0):
+@jit(inline=True)
+def normal_pair(seed, stream, index, block=0, sub=0):
     """
-    Fill ``out`` with standard normals that depend on ``(seed, stream, index, sub)`` only.
+    Return the two standard normals of block ``block`` of ``(seed, stream, index, sub)``.
 
     Key: the seed's two 32-bit halves with the stream in the high one; counter: ``index``'s
     halves, the block number and ``sub`` (a step within the interval). Two 53-bit uniforms
-    per pair of normals (Box-Muller).
+    of one Philox block, Box-Muller.
     """
     seed = np.uint64(seed)
     k0 = seed & np.uint64(_MASK)
     k1 = ((seed >> np.uint64(32)) ^ (np.uint64(stream) << np.uint64(24))) & np.uint64(_MASK)
     index = np.uint64(index)
-    i0 = index & np.uint64(_MASK)
-    i1 = index >> np.uint64(32)
+    w0, w1, w2, w3 = philox4x32(index & np.uint64(_MASK), index >> np.uint64(32),
+                                np.uint64(block), np.uint64(sub), k0, k1)
+    u1 = ((w0 << np.uint64(32)) | w1) >> np.uint64(11)
+    u2 = ((w2 << np.uint64(32)) | w3) >> np.uint64(11)
+    # u1 in (0, 1], u2 in [0, 1): 53-bit resolution
+    r = math.sqrt(-2.0 * math.log((float(u1) + 1.0) * 2.0**-53))
+    theta = 2.0 * math.pi * float(u2) * 2.0**-53
+    return r * math.cos(theta), r * math.sin(theta)
+
+
+@jit
+def normals(seed, stream, index, out, sub=0):
+    """
+    Fill ``out`` with standard normals that depend on ``(seed, stream, index, sub)`` only.
+
+    Pairs of :func:`normal_pair`, block after block; an odd count drops the last sine.
+    """
     n = out.shape[0]
     for block in range((n + 1) // 2):
-        w0, w1, w2, w3 = philox4x32(i0, i1, np.uint64(block), np.uint64(sub), k0, k1)
-        u1 = ((w0 << np.uint64(32)) | w1) >> np.uint64(11)
-        u2 = ((w2 << np.uint64(32)) | w3) >> np.uint64(11)
-        # u1 in (0, 1], u2 in [0, 1): 53-bit resolution
-        r = math.sqrt(-2.0 * math.log((float(u1) + 1.0) * 2.0**-53))
-        theta = 2.0 * math.pi * float(u2) * 2.0**-53
-        out[2 * block] = r * math.cos(theta)
+        z0, z1 = normal_pair(seed, stream, index, block, sub)
+        out[2 * block] = z0
         if 2 * block + 1 < n:
-            out[2 * block + 1] = r * math.sin(theta)
+            out[2 * block + 1] = z1
 
 
 @jit

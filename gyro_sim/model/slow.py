@@ -331,7 +331,7 @@ def _slow_flow(config: Config, order: str) -> SlowFlow:
                     y_b=y_b, g=g)
 
 
-@jit
+@jit(inline=True)
 def _perturbation(s, om, om_dot, f3, l3, k, b, nl, zeta2, out, tau, env):
     """
     ``s' - L0 s``: normal-rate coupling, forcing, centrifugal shifts, first-order cubic.
@@ -512,34 +512,41 @@ def lawson_stages(s, t, h, seg, l3, k, b, nl, zeta2, e_half, e_full, vecs, env, 
 
     Into ``vecs[0:4]`` (``k1..k4``), ``exp(L0 h) s`` into ``vecs[5]`` (``vecs[6:9]``
     scratch); with ``carry`` the stages propagate with ``k + g``, ``g`` (4,) a constant
-    forcing (:func:`forcing_fit`).
+    forcing (:func:`forcing_fit`). One call site of :func:`_perturbation` in a loop over
+    the stages, so that inlining it costs one copy.
     """
     k1, k2, k3, k4 = vecs[0], vecs[1], vecs[2], vecs[3]
     es, eh, y, om = vecs[5], vecs[6], vecs[7], vecs[8, :3]
     om_dot = seg[OM_DOT:OM_DOT + 3]
-    _rates(seg, t, om)
-    _perturbation(s, om, om_dot, f3_at(seg, t), l3, k, b, nl, zeta2, k1, t, env)
-    for m in range(4):
-        y[m] = s[m] + 0.5 * h * (k1[m] + g[m] if carry else k1[m])
-    mat4.matvec(e_half, y, eh)
-    _rates(seg, t + 0.5 * h, om)
-    f3 = f3_at(seg, t + 0.5 * h)
-    _perturbation(eh, om, om_dot, f3, l3, k, b, nl, zeta2, k2, t + 0.5 * h, env)
-    mat4.matvec(e_half, s, eh)
-    for m in range(4):
-        y[m] = eh[m] + 0.5 * h * (k2[m] + g[m] if carry else k2[m])
-    _perturbation(y, om, om_dot, f3, l3, k, b, nl, zeta2, k3, t + 0.5 * h, env)
-    if carry:
-        for m in range(4):
-            eh[m] = k3[m] + g[m]
-        mat4.matvec(e_half, eh, y)
-    else:
-        mat4.matvec(e_half, k3, y)
-    mat4.matvec(e_full, s, es)
-    for m in range(4):
-        y[m] = es[m] + h * y[m]
-    _rates(seg, t + h, om)
-    _perturbation(y, om, om_dot, f3_at(seg, t + h), l3, k, b, nl, zeta2, k4, t + h, env)
+    for stage in range(4):
+        # the stage's state, time and slope: k1 at s, k2 at eh, k3 and k4 at y
+        inp, out, at = s, k1, t
+        if stage == 1:
+            inp, out, at = eh, k2, t + 0.5 * h
+        elif stage == 2:
+            inp, out, at = y, k3, t + 0.5 * h
+        elif stage == 3:
+            inp, out, at = y, k4, t + h
+        _rates(seg, at, om)
+        _perturbation(inp, om, om_dot, f3_at(seg, at), l3, k, b, nl, zeta2, out, at, env)
+        if stage == 0:  # y = s + h/2 k1, then eh = E_h y: k2's state
+            for m in range(4):
+                y[m] = s[m] + 0.5 * h * (k1[m] + g[m] if carry else k1[m])
+            mat4.matvec(e_half, y, eh)
+        elif stage == 1:  # y = E_h s + h/2 k2: k3's state
+            mat4.matvec(e_half, s, eh)
+            for m in range(4):
+                y[m] = eh[m] + 0.5 * h * (k2[m] + g[m] if carry else k2[m])
+        elif stage == 2:  # y = E s + h E_h k3: k4's state
+            if carry:
+                for m in range(4):
+                    eh[m] = k3[m] + g[m]
+                mat4.matvec(e_half, eh, y)
+            else:
+                mat4.matvec(e_half, k3, y)
+            mat4.matvec(e_full, s, es)
+            for m in range(4):
+                y[m] = es[m] + h * y[m]
 
 
 @jit

@@ -186,6 +186,19 @@ def test_two_local_workers_give_the_same_table(reference):
     _assert_same_rows(table, reference)
 
 
+def test_two_local_clusters_at_once_serve_http_on_free_loopback_ports(recwarn):
+    # the scheduler's HTTP server, dashboard or not, took port 8787 by default: a second
+    # cluster (the bench runs two) warned that it was in use
+    with dispatch.cluster(workers=1) as one, dispatch.cluster(workers=1) as two:
+        servers = [client.cluster.scheduler.http_server for client in (one, two)]
+        ports = [[s.getsockname() for s in server._sockets.values()] for server in servers]
+    assert not [w for w in recwarn if 'already in use' in str(w.message)]
+    for addresses in ports:
+        assert addresses and all(host == '127.0.0.1' and port != 8787
+                                 for host, port in addresses)
+    assert set(ports[0]).isdisjoint(ports[1])
+
+
 def test_a_killed_worker_loses_and_duplicates_no_device(reference):
     with dispatch.cluster(workers=2) as client:
         pids = client.run(os.getpid)

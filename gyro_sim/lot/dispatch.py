@@ -141,7 +141,8 @@ def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
     Open a ``distributed.Client`` on ``scheduler`` (an address), else on a ``LocalCluster``.
 
     The local cluster: ``workers`` processes of one thread each, on 127.0.0.1, no dashboard,
-    ``LOCAL_SETTINGS``.
+    ``LOCAL_SETTINGS``. Its scheduler's HTTP server (health, metrics) takes a free port: by
+    default it takes 8787 even without a dashboard, which a second cluster found taken.
     """
     import dask
     from distributed import Client, LocalCluster
@@ -152,6 +153,8 @@ def cluster(scheduler: str | None = None, workers: int = 2) -> Iterator:
         return
     with dask.config.set(LOCAL_SETTINGS), \
             LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                         host='127.0.0.1', dashboard_address=None) as local, \
+                         host='127.0.0.1', dashboard_address=None,
+                         scheduler_kwargs={'dashboard': False,
+                                           'dashboard_address': '127.0.0.1:0'}) as local, \
             Client(local) as client:
         yield client

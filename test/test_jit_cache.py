@@ -46,10 +46,16 @@ def _tree(root: Path) -> Path:
     return root
 
 
-def _probe(tree: Path, cache_home: Path) -> tuple[int, int, str]:
-    """Run :data:`PROBE` on ``tree``'s package; its cache hits, misses and folder."""
+def _probe(tree: Path, cache_home: Path, cache_dir: str | None = None) -> tuple[int, int, str]:
+    """
+    Run :data:`PROBE` on ``tree``'s package; its cache hits, misses and folder.
+
+    ``cache_dir``: ``NUMBA_CACHE_DIR`` as a child of a gyro_sim process inherits it.
+    """
     env = {k: v for k, v in os.environ.items() if k not in ('NUMBA_CACHE_DIR', 'PYTHONPATH')}
     env.update(XDG_CACHE_HOME=str(cache_home), PYTHONPATH=str(tree))
+    if cache_dir is not None:
+        env['NUMBA_CACHE_DIR'] = cache_dir
     done = subprocess.run([sys.executable, '-c', PROBE], cwd=tree, env=env, capture_output=True,
                           text=True, timeout=300, check=True)
     hits, misses, path, source = done.stdout.split()
@@ -65,6 +71,16 @@ def test_a_second_tree_of_the_same_sources_loads_what_the_first_compiled(tmp_pat
     assert second[:2] == (1, 0)  # loaded from the first tree's compilation
     assert first[2] == second[2]
     assert Path(first[2]).parent.name == f'numba-{jit.source_digest()[:16]}'
+    # a worker process inherits the folder in NUMBA_CACHE_DIR: it shares it too
+    worker = _probe(_tree(tmp_path / 'worker'), cache_home, str(Path(first[2]).parent))
+    assert worker == second
+
+
+def test_a_cache_folder_of_the_users_own_keeps_numbas_locator(tmp_path):
+    own = tmp_path / 'own'
+    first = _probe(_tree(tmp_path / 'clone'), tmp_path / 'cache', str(own))
+    assert first[:2] == (0, 1)
+    assert Path(first[2]).parent == own and Path(first[2]).name != 'model'
 
 
 def test_edited_sources_compile_in_a_folder_of_their_own(tmp_path):

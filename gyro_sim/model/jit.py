@@ -52,11 +52,12 @@ def cache_dir() -> Path:
     return cache_base() / f'numba-{source_digest()[:16]}'
 
 
-_OWN_CACHE = 'NUMBA_CACHE_DIR' not in os.environ
-if _OWN_CACHE:
+if 'NUMBA_CACHE_DIR' not in os.environ:
     os.environ['NUMBA_CACHE_DIR'] = str(cache_dir())
     if 'numba' in sys.modules:  # imported before us: read the environment again
         sys.modules['numba'].core.config.reload_config()
+# ours, whether set here or inherited from a gyro_sim parent (a Dask worker, a node)
+_OWN_CACHE = os.environ['NUMBA_CACHE_DIR'] == str(cache_dir())
 
 try:
     import numba

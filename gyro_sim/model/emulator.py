@@ -1172,8 +1172,12 @@ class Emulator:
         if model == 'slow':
             self._slow = slow.SlowStepper(config)  # the flow of its mechanics, its environment
             self._base_flow = self._slow.flow  # Floquet at the start temperature
-        self._kernel = _fast_inputs if model != 'slow' else _rebalanced_inputs \
-            if config.electronics.sense.rebalanced else _slow_inputs
+        if model != 'slow':
+            self._kernel = _fast_inputs
+        elif config.electronics.sense.rebalanced:
+            self._kernel = _rebalanced_inputs
+        else:
+            self._kernel = _slow_inputs
         self._noise = noise.noise_model(config, *((self._slow.flow.l0, self._slow.flow.g)
                                                   if model == 'slow' else ()))
         # the random vibration's realization, its window's grid indices and model times (s)
